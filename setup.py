@@ -14,6 +14,7 @@ NODES = {
     'uncertainty_monitor': 'remove_nav.nodes.uncertainty_monitor',
     'language_feedback': 'remove_nav.nodes.language_feedback',
     'operator_console': 'remove_nav.nodes.operator_console',
+    'dwa_baseline': 'remove_nav.nodes.dwa_baseline',
 }
 
 setup(

@@ -129,3 +129,42 @@
         max_tokens: 160
         seed: 0
         max_restarts: 3
+
+/**/dwa_baseline:              # the classical baseline; runs instead of policy, never beside it
+  ros__parameters:
+    control_hz: 20.0             # [Hz], as the policy
+    cmd_vel_stamped: true        # TwistStamped (Clearpath Jazzy Husky); false = Twist (Nav2)
+    scan_timeout_s: 0.5          # older scan: zero velocity [s]
+    odom_timeout_s: 0.5          # older odometry: zero velocity [s]
+    goal_tolerance: 0.5          # [m]
+    odom_frame: odom
+    base_frame: base_link
+    dwa:                         # names as in Nav2's DWB / costmap and PythonRobotics
+      max_vel_x: 1.0             # [m/s] Husky A200
+      min_vel_x: 0.0             # [m/s] no reversing
+      max_vel_theta: 1.0         # [rad/s]
+      acc_lim_x: 3.0             # [m/s^2]
+      acc_lim_theta: 6.0         # [rad/s^2]
+      control_period: 0.05       # [s] = 1 / control_hz: the dynamic window's span
+      sim_time: 1.5              # [s] forward simulation of each sample
+      sim_granularity: 0.1       # [s] between trajectory points
+      vx_samples: 11
+      vtheta_samples: 21
+      footprint_length: 0.99     # [m] Husky A200
+      footprint_width: 0.67      # [m]
+      footprint_padding: 0.05    # [m]
+      footprint_circles: 3       # circles covering the rectangle in collision checks
+      resolution: 0.1            # [m] obstacle grid cells
+      map_margin: 8.0            # [m] around start and goal
+      raytrace_range: 4.0        # [m] clear cells along rays this far
+      obstacle_range: 30.0       # [m] mark returns this far
+      inflation_radius: 0.9      # [m] paths keep off obstacles within this
+      cost_scaling_factor: 3.0   # [1/m]
+      inflation_weight: 3.0      # how much the inflation cost lengthens a path step
+      replan_period: 0.5         # [s] navigation function recomputed at most this often
+      forward_point_distance: 0.325  # [m] GoalAlign's point ahead of the base
+      goal_dist_scale: 1.0       # GoalDist: progress along the navigation function
+      goal_align_scale: 1.0      # GoalAlign: the same for the point ahead
+      obstacle_scale: 0.2        # BaseObstacle: clearance
+      speed_scale: 0.2           # forward speed
+      clearance_clip: 0.5        # [m] clearance beyond this scores the same

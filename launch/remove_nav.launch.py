@@ -10,6 +10,9 @@ lists the arguments. For the Clearpath Husky see docs/husky.md::
     ros2 launch remove_nav remove_nav.launch.py use_sim:=false namespace:=a200_0000 \
         odom_topic:=platform/odom/filtered scan_topic:=sensors/lidar2d_0/scan
 
+``planner:=dwa`` starts the classical baseline instead: ``dwa_baseline`` in place of the four
+RE-MOVE nodes (it reads scan and odom, drives cmd_vel, and asks nobody anything).
+
 ``operator_console`` is deliberately not launched: it reads the operator's instructions from
 its terminal, and ``ros2 launch`` gives the processes it starts no usable stdin. Run it in a
 terminal of its own, on the robot or on a laptop on the same ROS domain::
@@ -25,7 +28,7 @@ import tempfile
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, GroupAction, OpaqueFunction
 from launch.conditions import IfCondition
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch.substitutions import EqualsSubstitution, LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node, PushRosNamespace
 from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
@@ -76,10 +79,15 @@ def _nodes(context):
             Node(package='remove_nav', executable='scripted_operator',
                  condition=IfCondition(LaunchConfiguration('scripted_operator')), **common),
         ], condition=IfCondition(LaunchConfiguration('use_sim'))),
-        Node(package='remove_nav', executable='costmap_builder', **common),
-        Node(package='remove_nav', executable='policy', **common),
-        Node(package='remove_nav', executable='uncertainty_monitor', **common),
-        Node(package='remove_nav', executable='language_feedback', **common),
+        GroupAction([
+            Node(package='remove_nav', executable='costmap_builder', **common),
+            Node(package='remove_nav', executable='policy', **common),
+            Node(package='remove_nav', executable='uncertainty_monitor', **common),
+            Node(package='remove_nav', executable='language_feedback', **common),
+        ], condition=IfCondition(EqualsSubstitution(LaunchConfiguration('planner'), 'remove'))),
+        Node(package='remove_nav', executable='dwa_baseline',
+             condition=IfCondition(EqualsSubstitution(LaunchConfiguration('planner'), 'dwa')),
+             **common),
     ]
 
 
@@ -90,6 +98,10 @@ def generate_launch_description():
             description='true: also start the PyBullet husky_sim and run every node in sim '
                         "time (/clock); false: no simulator, the robot's own topics and "
                         'wall-clock time'),
+        DeclareLaunchArgument(
+            'planner', default_value='remove', choices=['remove', 'dwa'],
+            description='remove: the RE-MOVE nodes (policy, monitor, language); dwa: the DWA '
+                        'baseline in their place'),
         DeclareLaunchArgument(
             'scripted_operator', default_value='true', choices=['true', 'false'],
             description='With use_sim: also start the scripted operator, which answers help '

@@ -20,6 +20,7 @@ BENCHMARKS = {
     'policy': 'per-step policy cost (features + ensemble + uncertainty), fraction of 50 ms',
     'changepoint': 'per-update changepoint cost and memory after a million updates',
     'language': 'translator accuracy and latency per backend on the labelled instructions',
+    'table': "the paper's table in simulation: DWA vs RE-MOVE with and without feedback",
 }
 
 
@@ -64,6 +65,7 @@ COMMANDS = {
                'record topics of a running ROS 2 graph into a rosbag2 (no ros2 CLI needed)'),
     'replay': ('remove_nav.replay', 'run the stack offline over a rosbag2: when and why would '
                                     'it have asked for help? (--publish plays it live)'),
+    'gridworld': ('remove_nav.gridworld', "the paper's grid-world study of observation spaces"),
 }
 
 

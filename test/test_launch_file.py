@@ -22,8 +22,8 @@ LAUNCH_FILE = REPO / 'launch' / 'remove_nav.launch.py'
 PACKAGE = 'remove_nav'
 # It reads instructions from its terminal, which ros2 launch does not give it.
 NOT_LAUNCHED = {'operator_console'}
-ARGUMENTS = {'use_sim', 'scripted_operator', 'namespace', 'params_file', 'cmd_vel_topic',
-             'odom_topic', 'scan_topic', 'log_level'}
+ARGUMENTS = {'use_sim', 'planner', 'scripted_operator', 'namespace', 'params_file',
+             'cmd_vel_topic', 'odom_topic', 'scan_topic', 'log_level'}
 
 
 

@@ -16,6 +16,7 @@ NODE_SETTINGS = {
     'policy': ('remove_nav.nodes.policy', 'PolicyNodeConfig'),
     'uncertainty_monitor': ('remove_nav.nodes.uncertainty_monitor', 'MonitorNodeConfig'),
     'language_feedback': ('remove_nav.nodes.language_feedback', 'LanguageNodeConfig'),
+    'dwa_baseline': ('remove_nav.nodes.dwa_baseline', 'DWANodeConfig'),
 }
 
 

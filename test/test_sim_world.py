@@ -172,14 +172,31 @@ def test_shipped_scenarios_load_and_start_clear(name):
         assert all(o.distance_to(x, y) > 1.0 for o in world.scenario.obstacles)
 
 
-def test_scenario3_has_no_way_around_the_cloth():
-    sc = load_scenario('scenario3')
-    solid = [o for o in sc.obstacles if o.solid and o.shape == 'wall']
-    cloth = [o for o in sc.obstacles if not o.solid]
-    spans = sorted([(o.y - o.size[0] / 2, o.y + o.size[0] / 2) for o in solid]
-                   + [(o.y - o.size[1] / 2, o.y + o.size[1] / 2) for o in cloth])
-    assert spans[0][0] <= -10 and spans[-1][1] >= 10
-    assert all(a[1] >= b[0] for a, b in zip(spans, spans[1:]))
+def _has_way(scenario, cloth_is_wall):
+    """Whether a Husky-sized disc can get from start to goal past the obstacles' outlines."""
+    from remove_nav.core.navfn import ObstacleGrid, navigation_function
+
+    start, goal = (scenario.start.x, scenario.start.y), (scenario.goal.x, scenario.goal.y)
+    grid = ObstacleGrid.covering([start, goal], 30.0, 0.1)
+    for o in scenario.obstacles:
+        if o.solid or cloth_is_wall:
+            outline = np.concatenate([o.footprint(), o.footprint()[:1]])
+            pts = np.concatenate([np.linspace(a, b, 200) for a, b in zip(outline, outline[1:])])
+            rows, cols, inside = grid.cells(pts)
+            grid.occupied[rows[inside], cols[inside]] = True
+    nf = navigation_function(grid, goal, 0.335, 0.9, 3.0, 0.0)
+    return bool(np.isfinite(grid.lookup(nf, np.array(start))))
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2])
+def test_scenario3_has_no_way_but_through_the_cloth(seed):
+    sc = load_scenario('scenario3').sample(seed)
+    assert not _has_way(sc, cloth_is_wall=True)
+    assert _has_way(sc, cloth_is_wall=False)
+
+
+def test_scenario2_has_a_way_around_the_cloth():
+    assert _has_way(load_scenario('scenario2').sample(0), cloth_is_wall=True)
 
 
 @pytest.mark.parametrize('mutate, message', [

@@ -169,7 +169,8 @@ def occupancy_values_to_costmap(values, config: CostmapConfig) -> np.ndarray:
 
 def obstacle_layer_from_occupancy(values, config: CostmapConfig) -> np.ndarray:
     """
-    The obstacle layer back from ``OccupancyGrid.data`` made by :func:`costmap_to_occupancy_values`.
+    The obstacle layer back from ``OccupancyGrid.data``, as made by
+    :func:`costmap_to_occupancy_values`.
 
     A cell is an obstacle when its cost reaches ``obstacle_weight``: exact while the distance
     part of a free cell stays below it (goals closer than ``a1 / a2`` = 200 m by default).
@@ -209,6 +210,53 @@ def _finite_number(value, what):
     if not math.isfinite(number):
         raise ScanError(f'scan rejected: {what} must be finite, got {number!r}')
     return number
+
+
+def check_scan(ranges, angle_min, angle_increment, range_min, range_max, intensities=None):
+    """
+    Validate one LaserScan's fields (REP-117 ranges: NaN, +inf and -inf allowed).
+
+    :return: ``(ranges, angle_min, angle_increment, range_min, range_max)``: ranges as a
+        float64 array, the rest as floats.
+    :raises ScanError: naming what is wrong and how to fix it.
+    """
+    try:
+        r = np.array(ranges, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ScanError(f'scan rejected: ranges must be a sequence of numbers [m], got '
+                        f'{type(ranges).__name__}') from None
+    if r.ndim != 1:
+        raise ScanError(f'scan rejected: ranges must be one-dimensional, got shape '
+                        f'{r.shape}')
+    n = r.size
+    if n == 0:
+        raise ScanError('scan rejected: ranges is empty; a scan needs at least one beam')
+    angle_min = _finite_number(angle_min, 'angle_min [rad]')
+    try:
+        increment = float(angle_increment)
+    except (TypeError, ValueError):
+        increment = math.nan
+    if not (math.isfinite(increment) and increment > 0.0):
+        raise ScanError(f'scan rejected: angle_increment must be a finite number > 0 '
+                        f'[rad], got {angle_increment!r}; beam i points at '
+                        f'angle_min + i * angle_increment')
+    range_min = _finite_number(range_min, 'range_min [m]')
+    range_max = _finite_number(range_max, 'range_max [m]')
+    if range_min < 0.0:
+        raise ScanError(f'scan rejected: range_min must be >= 0 m, got {range_min}')
+    if range_min > range_max:
+        raise ScanError(f'scan rejected: range_min ({range_min} m) is greater than '
+                        f'range_max ({range_max} m); check the range settings of the driver')
+    if intensities is not None:
+        try:
+            n_intensities = len(intensities)
+        except TypeError:
+            raise ScanError(f'scan rejected: intensities must be a sequence, got '
+                            f'{type(intensities).__name__}') from None
+        if n_intensities not in (0, n):
+            raise ScanError(f'scan rejected: intensities has {n_intensities} values but '
+                            f'ranges has {n}; send none or one per beam')
+    return r, angle_min, increment, range_min, range_max
 
 
 class CostmapBuilder:
@@ -299,42 +347,9 @@ class CostmapBuilder:
         :raises ScanError: with what is wrong and how to fix it; the builder is unchanged.
         """
         cfg = self.config
-        try:
-            r = np.array(ranges, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ScanError(f'scan rejected: ranges must be a sequence of numbers [m], got '
-                            f'{type(ranges).__name__}') from None
-        if r.ndim != 1:
-            raise ScanError(f'scan rejected: ranges must be one-dimensional, got shape '
-                            f'{r.shape}')
+        r, angle_min, increment, range_min, range_max = check_scan(
+            ranges, angle_min, angle_increment, range_min, range_max, intensities)
         n = r.size
-        if n == 0:
-            raise ScanError('scan rejected: ranges is empty; a scan needs at least one beam')
-        angle_min = _finite_number(angle_min, 'angle_min [rad]')
-        try:
-            increment = float(angle_increment)
-        except (TypeError, ValueError):
-            increment = math.nan
-        if not (math.isfinite(increment) and increment > 0.0):
-            raise ScanError(f'scan rejected: angle_increment must be a finite number > 0 '
-                            f'[rad], got {angle_increment!r}; beam i points at '
-                            f'angle_min + i * angle_increment')
-        range_min = _finite_number(range_min, 'range_min [m]')
-        range_max = _finite_number(range_max, 'range_max [m]')
-        if range_min < 0.0:
-            raise ScanError(f'scan rejected: range_min must be >= 0 m, got {range_min}')
-        if range_min > range_max:
-            raise ScanError(f'scan rejected: range_min ({range_min} m) is greater than '
-                            f'range_max ({range_max} m); check the range settings of the driver')
-        if intensities is not None:
-            try:
-                n_intensities = len(intensities)
-            except TypeError:
-                raise ScanError(f'scan rejected: intensities must be a sequence, got '
-                                f'{type(intensities).__name__}') from None
-            if n_intensities not in (0, n):
-                raise ScanError(f'scan rejected: intensities has {n_intensities} values but '
-                                f'ranges has {n}; send none or one per beam')
         if stamp is not None:
             stamp = self._check_stamp(stamp, now)
         goal_x, goal_y = self._goal_in_base(robot_pose, goal)

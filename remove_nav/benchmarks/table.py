@@ -1,0 +1,448 @@
+"""
+``remove-nav bench table``: the paper's table (PAPER.md section 5), reproduced in simulation.
+
+Seeded trials over scenarios 1-3 (start, goal and obstacles jittered by each scenario's
+``randomize`` block; trial ``i`` uses seed ``S + i`` for every method, so the methods meet the
+same worlds) and three methods:
+
+- ``dwa``: the DWA baseline (:mod:`remove_nav.core.dwa`), every LiDAR return an obstacle;
+- ``remove_no_feedback``: the shipped policy and calibrated monitor; when it asks nobody
+  answers, so it stays where it stopped;
+- ``remove``: the same, with the scripted operator's words through the language translator.
+
+Also the simulated outdoor case (a tree, a boat on the path) and obstacle-free driving (help
+requests per 100 m over at least a kilometre, seeds apart from those the monitor was
+calibrated on). In-process by default: the same cores as the ROS nodes, stepped together,
+deterministic for a seed.
+
+An episode ends at the goal, at a collision, at the scenario's time limit, or when the base
+has not moved ``--give-up`` seconds (a robot waiting for an answer that never comes, or DWA
+frozen in front of a wall, stays so until the time limit: the outcome is the same, the
+benchmark just does not simulate the wait).
+"""
+
+import argparse
+import dataclasses
+import json
+import math
+import multiprocessing
+import pathlib
+import sys
+import time
+from typing import Dict, List
+
+import numpy as np
+
+METHODS = ('dwa', 'remove_no_feedback', 'remove')
+SCENARIOS = ('scenario1', 'scenario2', 'scenario3')
+OUTDOOR = ('tree', 'boat')
+FREE_SCENARIO = 'train'
+# Seeds of obstacle-free driving: apart from the demonstrations (0-119) and the monitor's
+# calibration (5000-5089).
+FREE_SEED = 9000
+FALSE_WITHIN_M = 2.0
+AHEAD_HALF_ANGLE_DEG = 60.0
+FRONT_M = 0.5            # base_link to the Husky's front bumper
+
+# PAPER.md section 5, the real Husky: success [0..1] and path / straight-line distance.
+PAPER = {
+    'success_rate': {'dwa': (1.0, 1.0, 0.0), 'remove_no_feedback': (0.4, 0.3, 0.1),
+                     'remove': (1.0, 0.9, 0.8)},
+    'trajectory_length': {'dwa': (1.241, 1.311, 0.672),
+                          'remove_no_feedback': (0.951, 0.863, 0.769),
+                          'remove': (1.298, 1.134, 1.093)},
+}
+LABELS = {'dwa': 'DWA', 'remove_no_feedback': 'RE-MOVE without feedback', 'remove': 'RE-MOVE'}
+
+
+@dataclasses.dataclass(frozen=True)
+class Task:
+    scenario: str
+    method: str
+    seed: int
+    give_up_s: float
+    keep_path: bool = False
+
+
+# --- one trial (runs in a worker process) -----------------------------------------------------
+_PARTS = {}
+
+
+def _parts():
+    """The shipped policy, the monitor's calibrated detector settings and the translator."""
+    if not _PARTS:
+        import torch
+        from remove_nav.core.actions import load_action_set
+        from remove_nav.core.language import Translator
+        from remove_nav.core.policy import EnsemblePolicy
+        from remove_nav.nodes.uncertainty_monitor import MonitorNodeConfig
+
+        torch.set_num_threads(1)
+        _PARTS.update(policy=EnsemblePolicy.load_default(),
+                      changepoint=MonitorNodeConfig().changepoint,
+                      translator=Translator(load_action_set('husky')))
+    return _PARTS
+
+
+def obstacle_ahead(obstacles, pose, half_angle_deg=AHEAD_HALF_ANGLE_DEG) -> float:
+    """
+    Distance [m] from the front bumper to the nearest obstacle outline point ahead (within
+    ``half_angle_deg`` of the heading, seen from base_link); inf when there is none.
+    """
+    x, y, yaw = pose
+    best = math.inf
+    for ob in obstacles:
+        outline = ob.footprint()
+        edges = np.concatenate([outline, outline[:1]])
+        pts = np.concatenate([np.linspace(a, b, max(2, int(np.hypot(*(b - a)) / 0.05) + 1))
+                              for a, b in zip(edges[:-1], edges[1:])])
+        dx, dy = pts[:, 0] - x, pts[:, 1] - y
+        bearing = np.degrees(np.arctan2(dy, dx) - yaw)
+        bearing = (bearing + 180.0) % 360.0 - 180.0
+        ahead = np.abs(bearing) <= half_angle_deg
+        if ahead.any():
+            best = min(best, float(np.hypot(dx[ahead], dy[ahead]).min()) - FRONT_M)
+    return max(best, 0.0)
+
+
+def run_trial(task: Task) -> dict:
+    """One episode of one method in one seeded world; a JSON-ready record."""
+    from remove_sim import HuskyWorld, load_scenario
+    from remove_sim.episode import run_dwa_episode, run_episode
+
+    with HuskyWorld(load_scenario(task.scenario), seed=task.seed) as world:
+        if task.method == 'dwa':
+            result = run_dwa_episode(world, seed=task.seed, give_up_s=task.give_up_s)
+        else:
+            parts = _parts()
+            translator = parts['translator'] if task.method == 'remove' else None
+            result = run_episode(world, parts['policy'], parts['changepoint'], translator,
+                                 seed=task.seed, give_up_s=task.give_up_s)
+        obstacles = world.scenario.obstacles
+        record = {
+            'scenario': task.scenario, 'method': task.method, 'seed': task.seed,
+            'reached': bool(result.reached), 'collided': bool(result.collided),
+            'stuck': bool(result.stuck), 'time': round(result.time, 3),
+            'path_length': round(result.path_length, 3),
+            'straight_line': round(result.straight_line, 3),
+            'helps': [{'time': round(h.time, 2), 'reason': h.reason,
+                       'nearest_obstacle': round(h.nearest_obstacle, 3),
+                       'obstacle_ahead': round(obstacle_ahead(obstacles, h.pose), 3),
+                       'status': h.status, 'instruction': h.instruction,
+                       'pose': [round(p, 3) for p in h.pose]}
+                      for h in result.helps],
+        }
+        if task.keep_path:
+            poses = result.poses[::10, :2]
+            record['path'] = np.round(np.vstack([poses, result.poses[-1:, :2]]), 3).tolist()
+            record['obstacles'] = [dataclasses.asdict(o) for o in obstacles]
+            record['start'] = [world.scenario.start.x, world.scenario.start.y]
+            record['goal'] = list(world.goal)
+    return record
+
+
+# --- summaries --------------------------------------------------------------------------------
+def summarise(records: List[dict]) -> dict:
+    """Per-cell figures over the trials of one method in one scenario."""
+    n = len(records)
+    reached = [r for r in records if r['reached']]
+    lengths = [r['path_length'] / max(r['straight_line'], 1e-9) for r in records]
+    cell = {
+        'trials': n,
+        'success_rate': len(reached) / n if n else 0.0,
+        'trajectory_length': float(np.mean(lengths)) if n else 0.0,
+        'collisions': sum(r['collided'] for r in records),
+        'stuck': sum(r['stuck'] for r in records),
+        'time_limit': sum(not (r['reached'] or r['collided'] or r['stuck']) for r in records),
+        'time_to_goal_s': float(np.mean([r['time'] for r in reached])) if reached else None,
+    }
+    if records and records[0]['method'] != 'dwa':
+        helps = [h for r in records for h in r['helps']]
+        per_success = [len(r['helps']) for r in reached]
+        asked = [h['obstacle_ahead'] for h in helps if h['reason'] == 'uncertainty rose']
+        cell.update({
+            'help_requests_per_episode': len(helps) / n if n else 0.0,
+            'help_requests_per_successful_episode':
+                float(np.mean(per_success)) if per_success else None,
+            'max_help_requests_successful': max(per_success) if per_success else None,
+            'false_help_requests': sum(h['obstacle_ahead'] > FALSE_WITHIN_M for h in helps),
+            'help_reasons': {k: sum(h['reason'] == k for h in helps)
+                             for k in sorted({h['reason'] for h in helps})},
+            'obstacle_ahead_when_asked_m':
+                float(np.median(asked)) if asked and np.isfinite(np.median(asked)) else None,
+            'instructions_rejected': sum(h['status'] not in ('ok', '') for h in helps),
+        })
+    else:
+        cell['help_requests_per_episode'] = 0.0
+    return cell
+
+
+def summarise_free(records: List[dict]) -> dict:
+    distance = sum(r['path_length'] for r in records)
+    helps = [h for r in records for h in r['helps']]
+    return {
+        'episodes': len(records), 'distance_m': round(distance, 1),
+        'help_requests': len(helps),
+        'help_reasons': {k: sum(h['reason'] == k for h in helps)
+                         for k in sorted({h['reason'] for h in helps})},
+        'false_help_per_100m': 100.0 * len(helps) / distance if distance else None,
+        'reached': sum(r['reached'] for r in records),
+        'collisions': sum(r['collided'] for r in records),
+    }
+
+
+# --- presentation -----------------------------------------------------------------------------
+def _fmt(value, pct=False):
+    if value is None:
+        return '-'
+    return f'{100 * value:.0f}' if pct else f'{value:.3g}' if isinstance(value, float) \
+        else str(value)
+
+
+def markdown(report: dict) -> str:
+    sc = report['scenarios']
+    names = [s for s in SCENARIOS if s in sc]
+    head = '| metric | method | ' + ' | '.join(names) + ' |\n|---|---|' + '---|' * len(names)
+    lines = ['### Scenarios 1-3: ours (the paper\'s real Husky in brackets)', '', head]
+    for metric, pct in (('success_rate', True), ('trajectory_length', False)):
+        label = 'success %' if pct else 'traj. length'
+        for m in METHODS:
+            cells = []
+            for s in names:
+                paper = PAPER[metric][m][SCENARIOS.index(s)]
+                cells.append(f'{_fmt(sc[s][m][metric], pct)} ({_fmt(paper, pct)})'
+                             if m in sc[s] else '-')
+            lines.append(f'| {label} | {LABELS[m]} | ' + ' | '.join(cells) + ' |')
+    for metric, label in (('collisions', 'collisions'), ('time_to_goal_s', 'time to goal [s]')):
+        for m in METHODS:
+            lines.append(f'| {label} | {LABELS[m]} | '
+                         + ' | '.join(_fmt(sc[s][m][metric]) if m in sc[s] else '-'
+                                      for s in names) + ' |')
+    query = (('help_requests_per_episode', 'help requests / episode'),
+             ('max_help_requests_successful', 'most help requests, successful episode'),
+             ('false_help_requests', f'false requests (nothing within {FALSE_WITHIN_M:g} m '
+                                     'ahead)'),
+             ('obstacle_ahead_when_asked_m', 'obstacle ahead when asked [m, median]'),
+             ('instructions_rejected', 'instructions rejected'))
+    for key, label in query:
+        lines.append(f'| {label} | {LABELS["remove"]} | '
+                     + ' | '.join(_fmt(sc[s]['remove'].get(key)) if 'remove' in sc[s] else '-'
+                                  for s in names) + ' |')
+    outdoor = [s for s in OUTDOOR if s in sc]
+    if outdoor:
+        lines += ['', '### Outdoor: a single solid obstacle on the way', '',
+                  '| scenario | method | success % | traj. length | help requests / episode | '
+                  'asked before contact |', '|---|---|---|---|---|---|']
+        for s in outdoor:
+            for m in METHODS:
+                if m in sc[s]:
+                    c = sc[s][m]
+                    before = c.get('asked_before_contact')
+                    lines.append(f'| {s} | {LABELS[m]} | {_fmt(c["success_rate"], True)} | '
+                                 f'{_fmt(c["trajectory_length"])} | '
+                                 f'{_fmt(c["help_requests_per_episode"])} | '
+                                 f'{_fmt(before)} |')
+    free = report.get('free_driving')
+    if free:
+        lines += ['', f'### Obstacle-free driving: {free["distance_m"]:.0f} m in '
+                  f'{free["episodes"]} episodes: {free["help_requests"]} help requests, '
+                  f'{_fmt(free["false_help_per_100m"])} per 100 m']
+    return '\n'.join(lines) + '\n'
+
+
+def figure(report: dict, examples: Dict[str, dict], path: pathlib.Path):
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon
+
+    sc = report['scenarios']
+    names = [s for s in SCENARIOS if s in sc]
+    colours = {'dwa': '#7f7f7f', 'remove_no_feedback': '#ff7f0e', 'remove': '#1f77b4'}
+    fig = plt.figure(figsize=(15, 9), constrained_layout=True)
+    grid = fig.add_gridspec(2, 3)
+    for col, (metric, label) in enumerate((('success_rate', 'success rate'),
+                                           ('trajectory_length', 'path / straight line'))):
+        ax = fig.add_subplot(grid[0, col])
+        x = np.arange(len(names))
+        for k, m in enumerate(METHODS):
+            ours = [sc[s][m][metric] if m in sc[s] else np.nan for s in names]
+            paper = [PAPER[metric][m][SCENARIOS.index(s)] for s in names]
+            pos = x + (k - 1) * 0.27
+            ax.bar(pos, ours, 0.25, color=colours[m], label=f'{LABELS[m]} (ours)')
+            ax.scatter(pos, paper, marker='_', s=300, color='k', zorder=3,
+                       label='paper (real Husky)' if k == 0 else None)
+        ax.set_xticks(x, names)
+        ax.set_ylabel(label)
+        ax.set_title(label + ' per scenario')
+        if col == 0:
+            ax.set_ylim(0, 1.05)
+            ax.legend(fontsize=8, loc='lower left')
+    ax = fig.add_subplot(grid[0, 2])
+    for m in ('remove', 'remove_no_feedback'):
+        asked = [h for s in names for r in examples.get(f'{s}/{m}/all', []) for h in r['helps']]
+        d = [h['obstacle_ahead'] for h in asked if np.isfinite(h['obstacle_ahead'])]
+        if d:
+            ax.hist(d, bins=np.arange(0, 6.01, 0.25), alpha=0.6, color=colours[m],
+                    label=LABELS[m])
+    ax.axvline(FALSE_WITHIN_M, color='k', ls='--', lw=1, label=f'{FALSE_WITHIN_M:g} m')
+    ax.set_xlabel('obstacle ahead of the bumper when it asked [m]')
+    ax.set_ylabel('help requests')
+    ax.set_title('where it asked (scenarios 1-3)')
+    ax.legend(fontsize=8)
+    for col, s in enumerate(names):
+        ax = fig.add_subplot(grid[1, col])
+        drawn = False
+        for m in METHODS:
+            r = examples.get(f'{s}/{m}')
+            if r is None:
+                continue
+            if not drawn:
+                for ob in r['obstacles']:
+                    from remove_sim.scenario import Obstacle
+                    o = Obstacle(**{k: tuple(v) if isinstance(v, list) else v
+                                    for k, v in ob.items()})
+                    solid = o.solid
+                    ax.add_patch(Polygon(o.footprint(), closed=True,
+                                         facecolor='#555555' if solid else '#e8c07a',
+                                         edgecolor='k', hatch=None if solid else '//',
+                                         alpha=0.9 if solid else 0.6))
+                ax.plot(*r['start'], 'ko', ms=6)
+                ax.plot(*r['goal'], 'k*', ms=14)
+                drawn = True
+            track = np.asarray(r['path'])
+            outcome = 'reached' if r['reached'] else 'collided' if r['collided'] else 'stopped'
+            ax.plot(track[:, 0], track[:, 1], color=colours[m], lw=2,
+                    label=f'{LABELS[m]}: {outcome}')
+            for h in r['helps']:
+                ax.plot(h['pose'][0], h['pose'][1], 'v', color=colours[m], ms=8,
+                        markeredgecolor='k')
+        ax.set_aspect('equal')
+        ax.set_xlim(-2, 14)
+        ax.set_ylim(-6, 6)
+        ax.set_title(f'{s}, seed {r["seed"] if r else "-"} (triangles: help requests; '
+                     'hatched: pliable)', fontsize=9)
+        ax.legend(fontsize=8, loc='lower right')
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+# --- the command ------------------------------------------------------------------------------
+def _parser():
+    p = argparse.ArgumentParser(
+        prog='remove-nav bench table',
+        description='The paper\'s table in simulation: DWA, RE-MOVE without feedback and '
+                    'RE-MOVE over scenarios 1-3 (and the outdoor tree and boat), plus help '
+                    'requests per 100 m of obstacle-free driving. Writes JSON, a markdown '
+                    'table and a figure; prints the paper\'s numbers beside ours.',
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument('--trials', type=int, default=10, help='seeded trials per scenario and method')
+    p.add_argument('--seed', type=int, default=0, help='seed of the first trial')
+    p.add_argument('--json', metavar='PATH', default='results/bench/table.json',
+                   help='write the results here; the markdown table and the figure go beside it')
+    p.add_argument('--free-distance', type=float, default=1000.0, metavar='M',
+                   help='obstacle-free driving for the false-alarm rate [m]; 0: skip it')
+    p.add_argument('--scenarios', default=','.join(SCENARIOS + OUTDOOR),
+                   help='comma-separated scenarios')
+    p.add_argument('--methods', default=','.join(METHODS), help='comma-separated methods')
+    p.add_argument('--give-up', type=float, default=20.0, metavar='S',
+                   help='end an episode when the base has not moved for this long [s]')
+    p.add_argument('--jobs', type=int, default=min(2, multiprocessing.cpu_count()),
+                   help='worker processes (results do not depend on it)')
+    p.add_argument('--no-figure', action='store_true', help='skip the figure')
+    return p
+
+
+def _check(args, parser):
+    from remove_sim import list_scenarios
+
+    if args.trials < 1:
+        parser.error(f'--trials must be at least 1, got {args.trials}')
+    if args.jobs < 1:
+        parser.error(f'--jobs must be at least 1, got {args.jobs}')
+    if args.free_distance < 0:
+        parser.error(f'--free-distance must be >= 0, got {args.free_distance}')
+    known = set(list_scenarios())
+    scenarios = [s for s in args.scenarios.split(',') if s]
+    unknown = [s for s in scenarios if s not in known]
+    if unknown:
+        parser.error(f'unknown scenario {", ".join(unknown)}; known: {", ".join(sorted(known))}')
+    methods = [m for m in args.methods.split(',') if m]
+    bad = [m for m in methods if m not in METHODS]
+    if bad or not methods:
+        parser.error(f'unknown method {", ".join(bad) or "(none)"}; known: {", ".join(METHODS)}')
+    return scenarios, methods
+
+
+def _map(tasks, jobs, desc):
+    from tqdm import tqdm
+
+    if jobs == 1:
+        return [run_trial(t) for t in tqdm(tasks, desc=desc, unit='episode')]
+    with multiprocessing.get_context('spawn').Pool(jobs) as pool:
+        return list(tqdm(pool.imap(run_trial, tasks), total=len(tasks), desc=desc,
+                         unit='episode'))
+
+
+def _drive_free(args) -> List[dict]:
+    """Obstacle-free episodes, in batches, until ``--free-distance`` metres are driven."""
+    records, seed, batch = [], FREE_SEED, max(4, 2 * args.jobs)
+    while sum(r['path_length'] for r in records) < args.free_distance:
+        tasks = [Task(FREE_SCENARIO, 'remove', seed + i, args.give_up) for i in range(batch)]
+        seed += batch
+        driven = sum(r['path_length'] for r in records)
+        records += _map(tasks, args.jobs,
+                        f'obstacle-free {driven:.0f}/{args.free_distance:.0f} m')
+    return records
+
+
+def run(argv=None) -> dict:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    scenarios, methods = _check(args, parser)
+    started = time.monotonic()
+    tasks = [Task(s, m, args.seed + i, args.give_up, keep_path=True)
+             for s in scenarios for m in methods for i in range(args.trials)]
+    records = _map(tasks, args.jobs, 'trials')
+    cells, examples = {}, {}
+    for s in scenarios:
+        cells[s] = {}
+        for m in methods:
+            rs = [r for r in records if r['scenario'] == s and r['method'] == m]
+            cells[s][m] = summarise(rs)
+            if s in OUTDOOR and m != 'dwa':
+                cells[s][m]['asked_before_contact'] = sum(
+                    bool(r['helps']) and not (r['collided'] and r['helps'][0]['time'] >= r['time'])
+                    for r in rs) / len(rs)
+            examples[f'{s}/{m}'] = rs[0]
+            examples[f'{s}/{m}/all'] = rs
+    report = {'scenarios': cells, 'trials': args.trials, 'seed': args.seed,
+              'paper': PAPER, 'false_help_per_100m': None}
+    if args.free_distance > 0:
+        free = summarise_free(_drive_free(args))
+        report['free_driving'] = free
+        report['false_help_per_100m'] = free['false_help_per_100m']
+    report['wall_time_s'] = round(time.monotonic() - started, 1)
+    report['machine'] = f'{multiprocessing.cpu_count()} cores, {args.jobs} worker processes'
+    out = pathlib.Path(args.json)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    table = markdown(report)
+    out.with_suffix('.md').write_text(table)
+    if not args.no_figure:
+        figure(report, examples, out.with_suffix('.png'))
+    out.write_text(json.dumps(report, indent=2))
+    (out.parent / f'{out.stem}_trials.json').write_text(json.dumps(records))
+    print(table)
+    print(f'wrote {out}, {out.with_suffix(".md")}'
+          + ('' if args.no_figure else f', {out.with_suffix(".png")}')
+          + f' ({report["wall_time_s"]:.0f} s)')
+    return report
+
+
+def main(argv=None) -> int:
+    run(argv)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,58 @@
+"""`remove-nav bench table` on a tiny run: the JSON the acceptance checks read, the markdown, the
+figure, and clear errors for bad arguments."""
+
+import json
+import math
+
+import pytest
+
+from remove_nav.benchmarks import table
+from remove_sim import load_scenario
+
+
+def test_a_tiny_run_writes_the_table_the_checks_read(tmp_path, capsys):
+    out = tmp_path / 'table.json'
+    table.run(['--trials', '1', '--seed', '3', '--scenarios', 'scenario1,scenario3',
+               '--free-distance', '10', '--jobs', '1', '--json', str(out)])
+    report = json.loads(out.read_text())
+    assert set(report['scenarios']) == {'scenario1', 'scenario3'}
+    for scenario in report['scenarios'].values():
+        assert set(scenario) == set(table.METHODS)
+        for cell in scenario.values():
+            assert 0.0 <= cell['success_rate'] <= 1.0
+            assert cell['trajectory_length'] >= 0.0
+            assert isinstance(cell['collisions'], int)
+            assert cell['help_requests_per_episode'] >= 0.0
+    s3 = report['scenarios']['scenario3']
+    assert s3['dwa']['success_rate'] == 0.0, 'the cloth is a wall to DWA'
+    assert s3['remove']['success_rate'] == 1.0, 'told to go through, RE-MOVE gets there'
+    assert s3['remove_no_feedback']['success_rate'] == 0.0
+    assert s3['remove']['help_requests_per_episode'] >= 1.0
+    free = report['free_driving']
+    assert free['distance_m'] >= 10.0 and report['false_help_per_100m'] >= 0.0
+    md = out.with_suffix('.md').read_text()
+    assert '| success % | DWA |' in md and '(0)' in md, 'the paper beside ours'
+    assert out.with_suffix('.png').stat().st_size > 10_000
+    assert 'traj. length' in capsys.readouterr().out
+
+
+def test_a_false_request_is_one_with_nothing_within_2_m_ahead():
+    sc = load_scenario('scenario1').sample(None)
+    # The nearest crate corner is at (3.5, 0.7); the bumper is 0.5 m ahead of base_link.
+    # Facing back, nothing is ahead.
+    assert table.obstacle_ahead(sc.obstacles, (0.0, 0.0, 0.0)) == pytest.approx(
+        math.hypot(3.5, 0.7) - 0.5, abs=0.01)
+    assert table.obstacle_ahead(sc.obstacles, (1.5, 0.0, 0.0)) == pytest.approx(
+        math.hypot(2.0, 0.7) - 0.5, abs=0.01)
+    assert table.obstacle_ahead(sc.obstacles, (0.0, 0.0, 3.1416)) == float('inf')
+
+
+@pytest.mark.parametrize('argv, message', [
+    (['--trials', '0'], '--trials must be at least 1'),
+    (['--scenarios', 'scenario9'], 'unknown scenario scenario9'),
+    (['--methods', 'nav2'], 'unknown method nav2'),
+])
+def test_bad_arguments_say_what_is_wrong(argv, message, capsys):
+    with pytest.raises(SystemExit) as exc:
+        table.run(argv)
+    assert exc.value.code == 2 and message in capsys.readouterr().err
