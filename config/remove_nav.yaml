@@ -44,7 +44,7 @@
     laser_yaw: 0.0
     costmap:                     # must match the policy's training (stored in its file)
       size_cells: 65             # odd: the robot sits in the centre cell
-      resolution: 0.125          # [m/cell]: 65 cells see 4.06 m around the robot
+      resolution: 0.0625         # [m/cell]: 65 cells see 2.03 m around the robot
       obstacle_weight: 10.0      # a1
       distance_weight: 0.05      # a2 [1/m]
       inflation_radius: 0.35     # [m]
@@ -92,9 +92,9 @@
       eps_fraction: 0.1
       # From `remove-nav calibrate` on the shipped policy (obstacle-free level and noise of
       # its epistemic stream); rerun it for another policy.
-      baseline: 0.009947         # [nats]
-      baseline_scale: 0.009121
-      eps_min: 0.05              # [nats] rises below this floor do not count
+      baseline: 0.008388         # [nats]
+      baseline_scale: 0.002243
+      eps_min: 0.2               # [nats] rises below this floor do not count
       scale_floor: 0.05
       prior_kappa: 0.1
       prior_alpha: 2.0

@@ -24,7 +24,7 @@ DEFAULT_PARAMS = config_dir() / 'remove_nav.yaml'
 def build_nodes(context=None, use_sim: bool = True, scenario: Optional[str] = None,
                 seed: Optional[int] = None, operator: str = 'scripted', lockstep: bool = False,
                 real_time_factor: Optional[float] = None, gui: bool = False,
-                llm: bool = True) -> List:
+                llm: bool = True, planner: str = 'remove') -> List:
     """
     Create the graph's nodes (the caller adds them to an executor and destroys them).
 
@@ -32,7 +32,11 @@ def build_nodes(context=None, use_sim: bool = True, scenario: Optional[str] = No
     :param operator: ``scripted`` (the simulated person, only with the simulator), ``none``
         (nobody answers; a console or a real person may, on remove/instruction).
     :param lockstep: the simulator waits for each control period's cmd_vel.
+    :param planner: ``remove`` (cost map, policy, monitor, language) or ``dwa`` (the
+        ``dwa_baseline`` node in their place; nobody is asked anything).
     """
+    if planner not in ('remove', 'dwa'):
+        raise ValueError(f"planner must be 'remove' or 'dwa', got {planner!r}")
     from remove_nav.nodes.costmap_builder import CostmapBuilderNode
     from remove_nav.nodes.language_feedback import LanguageFeedbackNode
     from remove_nav.nodes.policy import PolicyNode
@@ -55,6 +59,9 @@ def build_nodes(context=None, use_sim: bool = True, scenario: Optional[str] = No
         if operator == 'scripted':
             op = [p for p in overrides if p.name in ('scenario', 'seed')]
             nodes.append(ScriptedOperatorNode(parameter_overrides=sim_time + op, **common))
+    if planner == 'dwa':
+        from remove_nav.nodes.dwa_baseline import DWABaselineNode
+        return nodes + [DWABaselineNode(parameter_overrides=sim_time, **common)]
     language = sim_time + ([] if llm else [Parameter('translator.llm.enabled', value=False)])
     nodes += [CostmapBuilderNode(parameter_overrides=sim_time, **common),
               PolicyNode(parameter_overrides=sim_time, **common),

@@ -241,6 +241,7 @@ class ScriptedOperatorNode(Node):
         self.answers = []
         self._pose = None
         self._due = None
+        self._heard = set()
         self.pub = self.create_publisher(String, 'remove/instruction', 10)
         self.create_subscription(String, 'remove/help_request', self._on_help, 10)
         self.create_subscription(Odometry, 'odom', self._on_odom, 10)
@@ -255,8 +256,12 @@ class ScriptedOperatorNode(Node):
         except ValueError as exc:
             self.get_logger().warn(f'help request ignored: {exc}')
             return
-        if request.get('republished'):
+        # The policy re-publishes a request while it waits, with the original stamp: answer
+        # each request once, and a copy of one it never heard (it started late) too.
+        key = request.get('stamp')
+        if key in self._heard:
             return
+        self._heard.add(key)
         self._due = self.get_clock().now().nanoseconds * 1e-9 + self.config.reply_delay_s
 
     def _on_timer(self):

@@ -480,3 +480,23 @@ def test_a_calibrated_baseline_catches_a_stream_that_starts_high():
     # Obstacle-free streams stay quiet with the calibrated baseline.
     quiet = OnlineChangepointDetector(config)
     assert not any(quiet.update(x).help for x in rng.lognormal(np.log(0.01), 0.5, 5000))
+
+
+def test_from_a_calibrated_baseline_a_level_still_high_after_the_hold_off_asks_again():
+    config = ChangepointConfig(baseline=0.01, baseline_scale=0.01, eps_min=0.05, hold_off=40)
+    rng = np.random.default_rng(4)
+
+    def after_feedback(level):
+        detector = OnlineChangepointDetector(config)
+        helps = []
+        stream = np.concatenate([0.01 * rng.lognormal(0, 0.5, 100), np.full(20, 1.3)])
+        for x in stream:
+            helps.append(detector.update(x).help)
+        assert sum(helps) == 1
+        detector.reset(hold_off=True)
+        return [i for i, x in enumerate(level) if detector.update(x).help]
+
+    # Still in view: not within the hold-off, at once after it (debounce 3).
+    assert after_feedback(np.full(80, 1.3)) == [42]
+    # Left behind: the obstacle-free level asks nothing.
+    assert after_feedback(0.01 * rng.lognormal(0, 0.5, 400)) == []

@@ -1,7 +1,8 @@
 """
 The local cost map core: hand-computed geometry, REP-117 input handling, rejected inputs.
 
-Geometry with the defaults: L = 65 cells of 0.125 m, the robot at the centre of cell (32, 32);
+Geometry of the hand computations (``GEOMETRY``, the defaults but for 0.125 m cells, which
+keeps the arithmetic exact): L = 65 cells of 0.125 m, the robot at the centre of cell (32, 32);
 a point (x, y) [m] in base_link lands in col = floor(x / 0.125 + 32.5), row = floor(y / 0.125
 + 32.5); cell (row, col) has its centre at ((col - 32) * 0.125, (row - 32) * 0.125).
 """
@@ -23,7 +24,8 @@ ANGLE_MIN = -math.pi
 INCREMENT = 2 * math.pi / BEAMS
 AHEAD, LEFT, RIGHT = 360, 540, 180  # beam indices at 0, +90 and -90 degrees
 RANGE_MIN, RANGE_MAX = 0.1, 30.0
-NO_INFLATION = CostmapConfig(inflation_radius=0.0)
+GEOMETRY = CostmapConfig(resolution=0.125)
+NO_INFLATION = CostmapConfig(resolution=0.125, inflation_radius=0.0)
 
 
 def scan(**returns):
@@ -45,11 +47,12 @@ def marked(builder):
 
 def test_defaults_and_layout():
     config = CostmapConfig()
-    assert (config.size_cells, config.resolution) == (65, 0.125)
+    # 65 cells of 6.25 cm: 2.03 m around the robot, so obstacles show about 2 m ahead.
+    assert (config.size_cells, config.resolution) == (65, 0.0625)
     assert (config.obstacle_weight, config.distance_weight) == (10.0, 0.05)
-    assert map_origin(config) == (-4.0625, -4.0625)
+    assert map_origin(config) == (-2.03125, -2.03125)
     assert point_to_cell(0.0, 0.0, config) == (32, 32)
-    assert point_to_cell(4.07, 0.0, config) is None
+    assert point_to_cell(2.04, 0.0, config) is None
     grid = update(CostmapBuilder(CostmapConfig()), scan())
     assert grid.shape == (65, 65) and grid.dtype == np.float32
 
@@ -87,7 +90,7 @@ def test_robot_pose_does_not_move_a_robot_frame_obstacle():
 
 
 def test_inf_and_nan_beams_leave_cells_free():
-    builder = CostmapBuilder(CostmapConfig())
+    builder = CostmapBuilder(GEOMETRY)
     ranges = np.full(BEAMS, np.nan, dtype=np.float32)
     ranges[::2] = np.inf
     update(builder, ranges)
@@ -115,7 +118,7 @@ def test_values_outside_the_valid_range_are_not_obstacles():
 
 
 def test_distance_layer_is_lowest_toward_the_goal():
-    builder = CostmapBuilder(CostmapConfig())
+    builder = CostmapBuilder(GEOMETRY)
     update(builder, scan(), goal=(10.0, 0.0))
     layer = builder.distance_layer
     assert np.unravel_index(layer.argmin(), layer.shape) == (32, 64)
@@ -128,7 +131,7 @@ def test_distance_layer_is_lowest_toward_the_goal():
 
 
 def test_distance_layer_follows_the_robot_heading():
-    builder = CostmapBuilder(CostmapConfig())
+    builder = CostmapBuilder(GEOMETRY)
     # facing +y in odom: a goal further along +y is ahead, one along -x is to the left
     update(builder, scan(), pose=(1.0, 2.0, math.pi / 2), goal=(1.0, 12.0))
     assert np.unravel_index(builder.distance_layer.argmin(), (65, 65)) == (32, 64)
@@ -138,7 +141,8 @@ def test_distance_layer_follows_the_robot_heading():
 
 
 def test_grid_is_the_weighted_sum_of_the_layers():
-    config = CostmapConfig(obstacle_weight=7.0, distance_weight=0.2, inflation_radius=0.0)
+    config = CostmapConfig(resolution=0.125, obstacle_weight=7.0, distance_weight=0.2,
+                           inflation_radius=0.0)
     builder = CostmapBuilder(config)
     grid = update(builder, scan(b360=2.0), goal=(10.0, 0.0))
     assert grid is builder.grid
@@ -150,7 +154,7 @@ def test_grid_is_the_weighted_sum_of_the_layers():
 
 
 def test_inflation_grows_a_point_by_the_radius():
-    builder = CostmapBuilder(CostmapConfig(inflation_radius=0.35))
+    builder = CostmapBuilder(CostmapConfig(resolution=0.125, inflation_radius=0.35))
     update(builder, scan(b360=2.0))
     layer = builder.obstacle_layer
     # 0.35 m = 2.8 cells: offsets with di^2 + dj^2 <= 7.84, i.e. 1 + 4 + 4 + 4 + 8 = 21 cells
@@ -159,7 +163,7 @@ def test_inflation_grows_a_point_by_the_radius():
     assert layer[33, 50] == 1.0    # sqrt(5) cells = 0.28 m
     assert layer[34, 50] == 0.0    # sqrt(8) cells = 0.354 m
     assert layer[32, 51] == 0.0    # 3 cells = 0.375 m
-    builder = CostmapBuilder(CostmapConfig(inflation_radius=0.5))
+    builder = CostmapBuilder(CostmapConfig(resolution=0.125, inflation_radius=0.5))
     update(builder, scan(b360=2.0))
     assert builder.obstacle_layer.sum() == 49  # lattice points within 4 cells (Gauss circle)
 
@@ -185,7 +189,7 @@ def test_laser_pose_offsets_and_turns_the_beams():
 
 
 def test_intensities_empty_or_one_per_beam_are_accepted():
-    builder = CostmapBuilder(CostmapConfig())
+    builder = CostmapBuilder(GEOMETRY)
     update(builder, scan(b360=2.0), intensities=[])
     update(builder, scan(b360=2.0), intensities=np.ones(BEAMS))
     assert builder.obstacle_layer[32, 48] == 1.0
@@ -225,7 +229,7 @@ REJECTED = [
 @pytest.mark.parametrize('bad, message', REJECTED,
                          ids=[m for _, m in REJECTED])
 def test_bad_input_is_rejected_and_the_previous_map_kept(bad, message):
-    builder = CostmapBuilder(CostmapConfig())
+    builder = CostmapBuilder(GEOMETRY)
     first = dict(GOOD, ranges=scan(b540=1.0), stamp=9.8, now=9.81)
     builder.update(**first)
     grid, obstacle, distance = builder.grid, builder.obstacle_layer, builder.distance_layer
@@ -242,7 +246,7 @@ def test_bad_input_is_rejected_and_the_previous_map_kept(bad, message):
 
 
 def test_a_rejected_stamp_is_not_remembered():
-    builder = CostmapBuilder(CostmapConfig())
+    builder = CostmapBuilder(GEOMETRY)
     update(builder, scan(), stamp=10.0, now=10.01)
     with pytest.raises(ScanError, match='future'):
         update(builder, scan(), stamp=100.0, now=10.05)
@@ -265,7 +269,7 @@ def test_garbage_gives_a_map_or_a_scan_error():
     def maybe(good):
         return float(rng.choice(pool)) if rng.random() < 0.25 else good
 
-    builder = CostmapBuilder(CostmapConfig())
+    builder = CostmapBuilder(GEOMETRY)
     outcomes = {'map': 0, 'rejected': 0}
     for _ in range(300):
         n = int(rng.choice([0, 1, 5, 720]))
@@ -287,7 +291,7 @@ def test_garbage_gives_a_map_or_a_scan_error():
 
 
 def test_occupancy_values_scale_and_round_trip():
-    config = CostmapConfig()
+    config = GEOMETRY
     builder = CostmapBuilder(config)
     grid = update(builder, scan(b360=2.0), goal=(10.0, 0.0))
     values = costmap_to_occupancy_values(grid, config)
@@ -304,7 +308,7 @@ def test_occupancy_values_scale_and_round_trip():
 
 
 def test_obstacle_layer_from_points_matches_the_scan():
-    builder = CostmapBuilder(CostmapConfig())
+    builder = CostmapBuilder(GEOMETRY)
     update(builder, scan(b360=2.0), pose=(3.0, 4.0, math.pi / 2))
     from_scan = builder.obstacle_layer
     # 2 m ahead of a robot at (3, 4) facing +y is (3, 6) in odom
@@ -320,7 +324,7 @@ def test_obstacle_layer_from_points_matches_the_scan():
 
 
 def test_beam_angles_that_overflow_are_rejected():
-    builder = CostmapBuilder(CostmapConfig())
+    builder = CostmapBuilder(GEOMETRY)
     with pytest.raises(ScanError, match='beam angles overflow'):
         builder.update(np.ones(720), 0.0, 1e307, RANGE_MIN, RANGE_MAX,
                        robot_pose=(0.0, 0.0, 0.0), goal=(1.0, 0.0))
@@ -332,7 +336,7 @@ def test_the_published_grid_gives_back_the_float_map_exactly():
     # must equal what the builder made (the int8 scaling alone loses 2.3 m of goal distance).
     from remove_nav.core.costmap import (costmap_to_occupancy_values,
                                          obstacle_layer_from_occupancy)
-    cfg = CostmapConfig()
+    cfg = GEOMETRY
     builder = CostmapBuilder(cfg)
     ranges = np.full(720, np.inf)
     ranges[300:420] = 1.5

@@ -93,7 +93,8 @@ def test_scan_becomes_an_occupancy_grid_with_the_obstacle_ahead(graph):
     # The obstacle costs a1 on top of its distance to the goal (8 m): 10 + 0.05 * 8.
     assert cost[row, col] == pytest.approx(10.4, abs=occupancy_full_scale(cfg) / 200)
     free = np.ones_like(grid, dtype=bool)
-    free[:, col - 4:col + 5] = False
+    reach = int(np.ceil(cfg.inflation_radius / cfg.resolution)) + 1
+    free[:, col - reach:col + reach + 1] = False
     assert cost[free].max() < 1.0, 'only the obstacle (and its inflation) is costly'
 
 

@@ -93,13 +93,32 @@ def test_after_feedback_the_detector_resets_with_a_hold_off(graph):
     for mode in ('WAITING_FOR_HELP', 'EXECUTING_FEEDBACK', 'NAVIGATING'):
         policy.state(mode)
         assert spin_until(executor, lambda: monitor.mode == mode)
-    # The obstacle just passed is still in view: no second request for it, neither in the
-    # hold-off nor after (the rise happened at the reset; only a new rise asks again).
-    feed(executor, policy, np.full(3 * monitor.config.changepoint.hold_off, 1.3))
+    # Moving on with the obstacle out of view: nothing to ask, in the hold-off or after.
+    hold_off = monitor.config.changepoint.hold_off
+    feed(executor, policy, free_stream(3 * hold_off, seed=3))
     spin_until(executor, lambda: False, timeout_s=0.2)
     assert len(policy.requests) == 1
-    # Once it is out of view, the next obstacle is a rise again.
-    feed(executor, policy, np.concatenate([free_stream(60, seed=2), np.full(10, 1.3)]))
+    # The next obstacle is a rise again.
+    feed(executor, policy, np.full(10, 1.3))
+    assert spin_until(executor, lambda: len(policy.requests) == 2, timeout_s=3.0)
+
+
+def test_still_unsure_once_the_hold_off_is_over_it_asks_again(graph):
+    monitor, policy, executor = graph
+    policy.state('NAVIGATING')
+    spin_until(executor, lambda: monitor.mode == 'NAVIGATING')
+    feed(executor, policy, np.concatenate([free_stream(60), np.full(6, 1.3)]))
+    assert spin_until(executor, lambda: policy.requests, timeout_s=3.0)
+    for mode in ('WAITING_FOR_HELP', 'EXECUTING_FEEDBACK', 'NAVIGATING'):
+        policy.state(mode)
+        assert spin_until(executor, lambda: monitor.mode == mode)
+    # The steps did not get it past: the level is as high as when it asked. Not during the
+    # hold-off, but right after it, it asks again.
+    hold_off = monitor.config.changepoint.hold_off
+    feed(executor, policy, np.full(hold_off, 1.3))
+    spin_until(executor, lambda: False, timeout_s=0.2)
+    assert len(policy.requests) == 1
+    feed(executor, policy, np.full(10, 1.3))
     assert spin_until(executor, lambda: len(policy.requests) == 2, timeout_s=3.0)
 
 

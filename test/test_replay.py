@@ -137,7 +137,7 @@ def test_a_bag_from_another_robot_works_with_its_scan_topic(tmp_path, policy, dr
 
 def test_a_namespaced_scan_is_found_without_the_option(tmp_path, policy):
     path = tmp_path / 'foreign'
-    goal = write_foreign_bag(path, seconds=5.0)
+    goal = write_foreign_bag(path)
     log, times = replay_bag(path, goal=goal, policy=policy)
     assert log.topics['scan'] == 'front_laser/scan' and times
 

@@ -69,7 +69,9 @@ def write_live_bag(path, storage='sqlite3', seconds=17.0, wall_offset_s=1.7e9, s
     wall-clock, the sim running ``speedup`` times faster than the wall clock.
     """
     plugin = StoragePlugin.MCAP if storage == 'mcap' else StoragePlugin.SQLITE3
-    cfg = CostmapConfig()
+    # A 4 m map (cells of 0.125 m), so the tree 3.5 m ahead is on it when the robot asks: the
+    # report reads the geometry from the messages, whatever the policy's.
+    cfg = CostmapConfig(resolution=0.125)
     L, res = cfg.size_cells, cfg.resolution
     with Writer(path, version=8, storage_plugin=plugin) as writer:
         conns = {topic: writer.add_connection(topic if topic.startswith('/') else '/' + topic,

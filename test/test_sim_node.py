@@ -101,3 +101,36 @@ def test_status_reports_pose_and_flags(sim_graph):
     assert status['schema'] == 'remove/sim/status/v1' and status['scenario'] == 'tree'
     assert status['collided'] is False and status['goal_reached'] is False
     assert status['distance_to_goal'] > 10.0
+
+
+def test_the_operator_answers_each_request_once_even_one_it_heard_only_as_a_copy():
+    from remove_sim.sim_node import ScriptedOperatorNode
+    with ros_context() as context:
+        operator = ScriptedOperatorNode(context=context, parameter_overrides=[
+            Parameter('scenario', value='tree'), Parameter('reply_delay_s', value=0.0)])
+        robot = Node('robot', context=context)
+        said = []
+        robot.create_subscription(String, 'remove/instruction', lambda m: said.append(m.data),
+                                  10)
+        help_pub = robot.create_publisher(String, 'remove/help_request', 10)
+        odom_pub = robot.create_publisher(Odometry, 'odom', 10)
+        with executor_with(context, operator, robot) as executor:
+            def request(stamp, republished):
+                payload = {'schema': 'remove/help_request/v1', 'stamp': stamp,
+                           'reason': 'uncertainty rose', 'republished': republished}
+                odom_pub.publish(conversions.odometry_msg(4.5, 0.0, 0.0, 0.0, 0.0, stamp))
+                help_pub.publish(conversions.json_msg(payload))
+
+            # A copy of a request it never heard (it started late): answered.
+            assert spin_until(executor, lambda: len(said) == 1,
+                              every=lambda: request(3.0, True), timeout_s=10.0)
+            # More copies of it, and the original: not again.
+            for _ in range(5):
+                request(3.0, True)
+                spin_until(executor, lambda: False, timeout_s=0.1)
+            request(3.0, False)
+            spin_until(executor, lambda: False, timeout_s=0.3)
+            assert len(said) == 1
+            # A new request: answered.
+            assert spin_until(executor, lambda: len(said) == 2,
+                              every=lambda: request(9.0, False), timeout_s=10.0)

@@ -28,6 +28,7 @@ import math
 import multiprocessing
 import pathlib
 import sys
+import threading
 import time
 from typing import Dict, List
 
@@ -62,6 +63,7 @@ class Task:
     seed: int
     give_up_s: float
     keep_path: bool = False
+    ros: bool = False
 
 
 # --- one trial (runs in a worker process) -----------------------------------------------------
@@ -107,6 +109,8 @@ def obstacle_ahead(obstacles, pose, half_angle_deg=AHEAD_HALF_ANGLE_DEG) -> floa
 
 def run_trial(task: Task) -> dict:
     """One episode of one method in one seeded world; a JSON-ready record."""
+    if task.ros:
+        return run_ros_trial(task)
     from remove_sim import HuskyWorld, load_scenario
     from remove_sim.episode import run_dwa_episode, run_episode
 
@@ -138,6 +142,83 @@ def run_trial(task: Task) -> dict:
             record['obstacles'] = [dataclasses.asdict(o) for o in obstacles]
             record['start'] = [world.scenario.start.x, world.scenario.start.y]
             record['goal'] = list(world.goal)
+    return record
+
+
+def run_ros_trial(task: Task, wall_limit_s: float = 600.0) -> dict:
+    """
+    The same trial through the real ROS graph: the simulator node in lockstep, and either the
+    RE-MOVE nodes (with the scripted operator node for ``remove``) or ``dwa_baseline``, over
+    DDS in one process, in sim time.
+    """
+    import rclpy
+    from rclpy.context import Context
+
+    from remove_nav.bringup import build_nodes, DEFAULT_PARAMS, ros_args, running
+    from remove_nav.demo import _observer
+
+    context = Context()
+    rclpy.init(args=ros_args(DEFAULT_PARAMS), context=context)
+    try:
+        nodes = build_nodes(context=context, scenario=task.scenario, seed=task.seed,
+                            operator='scripted' if task.method == 'remove' else 'none',
+                            lockstep=True, real_time_factor=0.0, llm=False,
+                            planner='dwa' if task.method == 'dwa' else 'remove')
+        observer = _observer(context)
+        sim = nodes[0]
+        poses, anchor, stuck = [], None, False
+        with running(nodes + [observer], context=context, threads=4) as executor:
+            thread = threading.Thread(target=executor.spin, daemon=True)
+            thread.start()
+            started = time.monotonic()
+            while not observer.finished and time.monotonic() - started < wall_limit_s:
+                time.sleep(0.02)
+                st = observer.status
+                if st is None:
+                    continue
+                here = (st['pose']['x'], st['pose']['y'], st['time'])
+                if not poses or here[2] - poses[-1][2] >= 0.5:
+                    poses.append(here)
+                if anchor is None or math.hypot(here[0] - anchor[0], here[1] - anchor[1]) > 0.1:
+                    anchor = here
+                if task.give_up_s > 0 and here[2] - anchor[2] >= task.give_up_s:
+                    stuck = True
+                    break
+            time.sleep(0.2)
+            st = sim.status()
+            world = sim.world
+            obstacles = world.scenario.obstacles
+            helps = []
+            for h in observer.helps:
+                pose = (h['pose']['x'], h['pose']['y'], h['pose']['yaw']) if h.get('pose') \
+                    else (st['pose']['x'], st['pose']['y'], st['pose']['yaw'])
+                helps.append({'time': round(float(h.get('stamp', 0.0)), 2),
+                              'reason': h.get('reason', ''),
+                              'nearest_obstacle': round(min(
+                                  (o.distance_to(pose[0], pose[1]) for o in obstacles),
+                                  default=math.inf), 3),
+                              'obstacle_ahead': round(obstacle_ahead(obstacles, pose), 3),
+                              'status': '', 'instruction': '',
+                              'pose': [round(p, 3) for p in pose]})
+            for h, f in zip(helps, observer.feedback):
+                h['instruction'] = f.get('instruction', '')
+                h['status'] = 'ok' if f.get('status') == 'accepted' else f.get('status', '')
+            reached = bool(st['goal_reached'] and not st['collided'])
+            record = {
+                'scenario': task.scenario, 'method': task.method, 'seed': task.seed,
+                'reached': reached, 'collided': bool(st['collided']),
+                'stuck': stuck and not reached, 'time': round(st['time'], 3),
+                'path_length': round(st['distance_travelled'], 3),
+                'straight_line': round(world.scenario.straight_line_distance, 3),
+                'helps': helps, 'ros': True,
+            }
+            if task.keep_path:
+                record['path'] = [[round(x, 3), round(y, 3)] for x, y, _ in poses]
+                record['obstacles'] = [dataclasses.asdict(o) for o in obstacles]
+                record['start'] = [world.scenario.start.x, world.scenario.start.y]
+                record['goal'] = list(world.goal)
+    finally:
+        rclpy.try_shutdown(context=context)
     return record
 
 
@@ -349,6 +430,10 @@ def _parser():
                    help='end an episode when the base has not moved for this long [s]')
     p.add_argument('--jobs', type=int, default=min(2, multiprocessing.cpu_count()),
                    help='worker processes (results do not depend on it)')
+    p.add_argument('--ros', action='store_true',
+                   help='run every trial through the real ROS graph (simulator node in '
+                        'lockstep, the RE-MOVE nodes or dwa_baseline, DDS on localhost), one '
+                        'at a time; about real time per trial instead of 30x')
     p.add_argument('--no-figure', action='store_true', help='skip the figure')
     return p
 
@@ -388,10 +473,11 @@ def _drive_free(args) -> List[dict]:
     """Obstacle-free episodes, in batches, until ``--free-distance`` metres are driven."""
     records, seed, batch = [], FREE_SEED, max(4, 2 * args.jobs)
     while sum(r['path_length'] for r in records) < args.free_distance:
-        tasks = [Task(FREE_SCENARIO, 'remove', seed + i, args.give_up) for i in range(batch)]
+        tasks = [Task(FREE_SCENARIO, 'remove', seed + i, args.give_up, ros=args.ros)
+                 for i in range(batch)]
         seed += batch
         driven = sum(r['path_length'] for r in records)
-        records += _map(tasks, args.jobs,
+        records += _map(tasks, 1 if args.ros else args.jobs,
                         f'obstacle-free {driven:.0f}/{args.free_distance:.0f} m')
     return records
 
@@ -401,9 +487,10 @@ def run(argv=None) -> dict:
     args = parser.parse_args(argv)
     scenarios, methods = _check(args, parser)
     started = time.monotonic()
-    tasks = [Task(s, m, args.seed + i, args.give_up, keep_path=True)
+    tasks = [Task(s, m, args.seed + i, args.give_up, keep_path=True, ros=args.ros)
              for s in scenarios for m in methods for i in range(args.trials)]
-    records = _map(tasks, args.jobs, 'trials')
+    # One graph at a time: two in parallel on one ROS domain would hear each other.
+    records = _map(tasks, 1 if args.ros else args.jobs, 'trials (ROS)' if args.ros else 'trials')
     cells, examples = {}, {}
     for s in scenarios:
         cells[s] = {}
@@ -424,6 +511,7 @@ def run(argv=None) -> dict:
         report['false_help_per_100m'] = free['false_help_per_100m']
     report['wall_time_s'] = round(time.monotonic() - started, 1)
     report['machine'] = f'{multiprocessing.cpu_count()} cores, {args.jobs} worker processes'
+    report['mode'] = 'ros' if args.ros else 'in-process'
     out = pathlib.Path(args.json)
     out.parent.mkdir(parents=True, exist_ok=True)
     table = markdown(report)

@@ -345,6 +345,7 @@ class OnlineChangepointDetector:
         self._n_warm = 0
         self._streak = 0
         self._hold = 0
+        self._prime_after_hold = False
         self._last_help_cp = None
         self._log_evidence = 0.0
 
@@ -378,20 +379,27 @@ class OnlineChangepointDetector:
 
         The run-length posterior and the regime statistics are forgotten; the log offset and
         the prior learned in the warm-up are kept (a reset during the first warm-up restarts
-        it). With a calibrated ``baseline`` the detector starts from that regime again. With ``hold_off``, no help is requested for the next ``config.hold_off`` samples,
+        it). With ``hold_off``, no help is requested for the next ``config.hold_off`` samples,
         so the obstacle just handled does not trigger again at once.
+
+        With a calibrated ``baseline`` the detector starts from that regime again, after the
+        hold-off: the samples of the hold-off are skipped, and a level still high when it ends
+        is a rise from the obstacle-free regime, so the robot asks again rather than drive on
+        what it does not know (something new in view, or the operator's steps did not get it
+        past). Without a baseline the hold-off samples are modelled, and only a new rise after
+        it asks.
 
         :param hold_off: False for a plain restart without the hold-off.
         """
         self._begin()
         self._last = None
-        if self.config.baseline > 0:
-            # Back to the calibrated obstacle-free regime: an obstacle still in view after
-            # the hold-off is a rise again, and the robot asks again rather than drive on
-            # what it does not know.
-            self._prime()
         if hold_off:
             self._hold = self.config.hold_off
+        if self.config.baseline > 0:
+            if self._hold > 0:
+                self._prime_after_hold = True
+            else:
+                self._prime()
 
     def update(self, x: float) -> ChangepointResult:
         """
@@ -414,6 +422,15 @@ class OnlineChangepointDetector:
         x = max(x, 0.0)
         index = self._count
         self._count += 1
+        if self._prime_after_hold:
+            if self._hold > 0:
+                self._hold -= 1
+                self._last = ChangepointResult(index=index, changepoint_probability=0.0,
+                                               help=False, run_length_posterior=_frozen(
+                                                   np.zeros(0)), run_length=0)
+                return self._last
+            self._prime_after_hold = False
+            self._prime()
         if self._prior is None:
             self._warm[self._n_warm] = x
             self._n_warm += 1

@@ -49,7 +49,8 @@ class CostmapConfig(Settings):
         65, 'Side L of the square robot-centric map [cells]; odd, so the robot sits at the '
             'centre of cell (L // 2, L // 2).', low=3, high=1001, read_only=True)
     resolution: float = setting(
-        0.125, 'Side of one cell [m/cell]; 65 cells of 0.125 m see 4.06 m around the robot.',
+        0.0625, 'Side of one cell [m/cell]; 65 cells of 0.0625 m see 2.03 m around the robot, '
+                'so an obstacle shows (and the robot asks) about 2 m ahead of it.',
         low=0.01, high=1.0, read_only=True)
     obstacle_weight: float = setting(
         10.0, 'a1: cost of a cell holding a scan obstacle [cost units]; it must dominate the '

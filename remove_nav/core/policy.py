@@ -416,6 +416,30 @@ class EnsemblePolicy:
         self.refresh()
 
     @property
+    def manifest(self) -> dict:
+        """Plain-value description of how the policy was made (data, training, metrics)."""
+        return self._manifest
+
+    @manifest.setter
+    def manifest(self, value: Mapping):
+        self._manifest = dict(value)
+        self._choosable = self.choosable
+
+    @property
+    def choosable(self) -> np.ndarray:
+        """
+        ``(A,)`` bool: the actions the policy may choose, those its demonstrations contain.
+
+        An imitation policy has no business choosing what it was never shown: out of
+        distribution the prior-dominated members can make an undemonstrated action (reversing,
+        standing still) the most probable one. Uncertainty is still measured over all actions.
+        All actions when the manifest records no training counts.
+        """
+        counts = (self._manifest.get('training') or {}).get('action_counts') or {}
+        mask = np.array([counts.get(name, 1) > 0 for name in self.action_set.names])
+        return mask if mask.any() else np.ones(len(mask), dtype=bool)
+
+    @property
     def members(self) -> int:
         return self.network.members
 
@@ -530,7 +554,7 @@ class EnsemblePolicy:
         probs = _softmax(logits)
         epistemic, aleatoric, total = decompose(probs, check=False)
         mean = probs.sum(axis=0) * (1.0 / len(probs))
-        index = int(mean.argmax())
+        index = int(np.where(self._choosable, mean, -1.0).argmax())
         return ActOutput(self.action_set.actions[index].name, index, probs, mean,
                          epistemic, aleatoric, total)
 
@@ -563,8 +587,8 @@ class EnsemblePolicy:
         """
         probs = self.member_probabilities(observations)
         epistemic, aleatoric, total = decompose(probs, check=False)
-        return BatchPrediction(probs.mean(axis=1).argmax(axis=-1), probs, epistemic,
-                               aleatoric, total)
+        mean = np.where(self._choosable, probs.mean(axis=1), -1.0)
+        return BatchPrediction(mean.argmax(axis=-1), probs, epistemic, aleatoric, total)
 
     # -- training ----------------------------------------------------------------------------
 
@@ -714,7 +738,7 @@ class EnsemblePolicy:
         :return: the path written.
         """
         if manifest:
-            self.manifest.update(manifest)
+            self.manifest = {**self.manifest, **manifest}
         path = pathlib.Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(path.name + '.tmp')

@@ -38,10 +38,11 @@ class MonitorNodeConfig(Settings):
     base_frame: str = setting('base_link', 'Frame of remove/changepoint (REP-105).',
                               read_only=True)
     # Calibrated for the shipped policy by `remove-nav calibrate` (90 obstacle-free episodes,
-    # seeds 5000-5089): its obstacle-free level and noise, and a floor of 0.05 nats below
-    # which rises do not count. Run it again for another policy.
+    # seeds 5000-5089): its obstacle-free level and noise, and a floor of 0.2 nats below
+    # which rises do not count (0.05 and 0.1 let 2 false requests through on the fitting
+    # half). Run it again for another policy.
     changepoint: ChangepointConfig = setting(
-        ChangepointConfig(baseline=0.009947, baseline_scale=0.009121, eps_min=0.05,
+        ChangepointConfig(baseline=0.008388, baseline_scale=0.002243, eps_min=0.2,
                           threshold=0.8),
         'The changepoint detector.')
 
