@@ -56,3 +56,20 @@ def test_bad_arguments_say_what_is_wrong(argv, message, capsys):
     with pytest.raises(SystemExit) as exc:
         table.run(argv)
     assert exc.value.code == 2 and message in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_the_same_trials_run_through_the_ros_graph(tmp_path):
+    out = tmp_path / 'table.json'
+    table.run(['--ros', '--trials', '1', '--scenarios', 'scenario3', '--methods', 'dwa,remove',
+               '--free-distance', '0', '--give-up', '8', '--no-figure', '--json', str(out)])
+    report = json.loads(out.read_text())
+    assert report['mode'] == 'ros'
+    s3 = report['scenarios']['scenario3']
+    assert s3['dwa']['success_rate'] == 0.0 and s3['dwa']['collisions'] == 0
+    assert s3['remove']['success_rate'] == 1.0
+    assert 1 <= s3['remove']['help_requests_per_episode'] <= 3
+    trials = json.loads((tmp_path / 'table_trials.json').read_text())
+    assert all(t['ros'] for t in trials)
+    asked = [h for t in trials if t['method'] == 'remove' for h in t['helps']]
+    assert all(h['status'] == 'ok' and h['instruction'] for h in asked), asked

@@ -185,6 +185,10 @@ def run_ros_trial(task: Task, wall_limit_s: float = 600.0) -> dict:
                     stuck = True
                     break
             time.sleep(0.2)
+            wall = time.monotonic() - started
+            # Stop spinning before the nodes go: a wait set on a destroyed node raises.
+            executor.shutdown(timeout_sec=5.0)
+            thread.join(timeout=5.0)
             st = sim.status()
             world = sim.world
             obstacles = world.scenario.obstacles
@@ -210,7 +214,7 @@ def run_ros_trial(task: Task, wall_limit_s: float = 600.0) -> dict:
                 'stuck': stuck and not reached, 'time': round(st['time'], 3),
                 'path_length': round(st['distance_travelled'], 3),
                 'straight_line': round(world.scenario.straight_line_distance, 3),
-                'helps': helps, 'ros': True,
+                'helps': helps, 'ros': True, 'wall_s': round(wall, 1),
             }
             if task.keep_path:
                 record['path'] = [[round(x, 3), round(y, 3)] for x, y, _ in poses]
@@ -313,7 +317,7 @@ def markdown(report: dict) -> str:
     if outdoor:
         lines += ['', '### Outdoor: a single solid obstacle on the way', '',
                   '| scenario | method | success % | traj. length | help requests / episode | '
-                  'asked before contact |', '|---|---|---|---|---|---|']
+                  'asked before contact % |', '|---|---|---|---|---|---|']
         for s in outdoor:
             for m in METHODS:
                 if m in sc[s]:
@@ -322,7 +326,7 @@ def markdown(report: dict) -> str:
                     lines.append(f'| {s} | {LABELS[m]} | {_fmt(c["success_rate"], True)} | '
                                  f'{_fmt(c["trajectory_length"])} | '
                                  f'{_fmt(c["help_requests_per_episode"])} | '
-                                 f'{_fmt(before)} |')
+                                 f'{_fmt(before, True)} |')
     free = report.get('free_driving')
     if free:
         lines += ['', f'### Obstacle-free driving: {free["distance_m"]:.0f} m in '
@@ -360,21 +364,21 @@ def figure(report: dict, examples: Dict[str, dict], path: pathlib.Path):
             ax.set_ylim(0, 1.05)
             ax.legend(fontsize=8, loc='lower left')
     ax = fig.add_subplot(grid[0, 2])
-    for m in ('remove', 'remove_no_feedback'):
-        asked = [h for s in names for r in examples.get(f'{s}/{m}/all', []) for h in r['helps']]
-        d = [h['obstacle_ahead'] for h in asked if np.isfinite(h['obstacle_ahead'])]
-        if d:
-            ax.hist(d, bins=np.arange(0, 6.01, 0.25), alpha=0.6, color=colours[m],
-                    label=LABELS[m])
-    ax.axvline(FALSE_WITHIN_M, color='k', ls='--', lw=1, label=f'{FALSE_WITHIN_M:g} m')
+    asked = [h for s in names for r in examples.get(f'{s}/remove/all', []) for h in r['helps']]
+    reasons = sorted({h['reason'] for h in asked})
+    bins = np.arange(0, 4.01, 0.25)
+    ax.hist([[min(h['obstacle_ahead'], 3.99) for h in asked if h['reason'] == k]
+             for k in reasons], bins=bins, stacked=True, label=reasons)
+    ax.axvline(FALSE_WITHIN_M, color='k', ls='--', lw=1,
+               label=f'{FALSE_WITHIN_M:g} m: beyond, a false request')
     ax.set_xlabel('obstacle ahead of the bumper when it asked [m]')
     ax.set_ylabel('help requests')
-    ax.set_title('where it asked (scenarios 1-3)')
+    ax.set_title('RE-MOVE: where and why it asked (scenarios 1-3)')
     ax.legend(fontsize=8)
     for col, s in enumerate(names):
         ax = fig.add_subplot(grid[1, col])
         drawn = False
-        for m in METHODS:
+        for m in ('dwa', 'remove', 'remove_no_feedback'):
             r = examples.get(f'{s}/{m}')
             if r is None:
                 continue
@@ -393,14 +397,15 @@ def figure(report: dict, examples: Dict[str, dict], path: pathlib.Path):
                 drawn = True
             track = np.asarray(r['path'])
             outcome = 'reached' if r['reached'] else 'collided' if r['collided'] else 'stopped'
-            ax.plot(track[:, 0], track[:, 1], color=colours[m], lw=2,
+            ax.plot(track[:, 0], track[:, 1], color=colours[m],
+                    lw=4 if m == 'remove_no_feedback' else 2,
                     label=f'{LABELS[m]}: {outcome}')
             for h in r['helps']:
                 ax.plot(h['pose'][0], h['pose'][1], 'v', color=colours[m], ms=8,
                         markeredgecolor='k')
         ax.set_aspect('equal')
-        ax.set_xlim(-2, 14)
-        ax.set_ylim(-6, 6)
+        ax.set_xlim(-5, 17)
+        ax.set_ylim(-7, 7)
         ax.set_title(f'{s}, seed {r["seed"] if r else "-"} (triangles: help requests; '
                      'hatched: pliable)', fontsize=9)
         ax.legend(fontsize=8, loc='lower right')
@@ -459,26 +464,23 @@ def _check(args, parser):
     return scenarios, methods
 
 
-def _map(tasks, jobs, desc):
+def _map(tasks, pool, desc):
+    """Run ``tasks`` in ``pool`` (None: here), in order, with a progress bar."""
     from tqdm import tqdm
 
-    if jobs == 1:
-        return [run_trial(t) for t in tqdm(tasks, desc=desc, unit='episode')]
-    with multiprocessing.get_context('spawn').Pool(jobs) as pool:
-        return list(tqdm(pool.imap(run_trial, tasks), total=len(tasks), desc=desc,
-                         unit='episode'))
+    runs = map(run_trial, tasks) if pool is None else pool.imap(run_trial, tasks)
+    return list(tqdm(runs, total=len(tasks), desc=desc, unit='episode'))
 
 
-def _drive_free(args) -> List[dict]:
+def _drive_free(args, pool) -> List[dict]:
     """Obstacle-free episodes, in batches, until ``--free-distance`` metres are driven."""
-    records, seed, batch = [], FREE_SEED, max(4, 2 * args.jobs)
+    records, seed, batch = [], FREE_SEED, 16
     while sum(r['path_length'] for r in records) < args.free_distance:
         tasks = [Task(FREE_SCENARIO, 'remove', seed + i, args.give_up, ros=args.ros)
                  for i in range(batch)]
         seed += batch
         driven = sum(r['path_length'] for r in records)
-        records += _map(tasks, 1 if args.ros else args.jobs,
-                        f'obstacle-free {driven:.0f}/{args.free_distance:.0f} m')
+        records += _map(tasks, pool, f'obstacle-free {driven:.0f}/{args.free_distance:.0f} m')
     return records
 
 
@@ -489,8 +491,16 @@ def run(argv=None) -> dict:
     started = time.monotonic()
     tasks = [Task(s, m, args.seed + i, args.give_up, keep_path=True, ros=args.ros)
              for s in scenarios for m in methods for i in range(args.trials)]
-    # One graph at a time: two in parallel on one ROS domain would hear each other.
-    records = _map(tasks, 1 if args.ros else args.jobs, 'trials (ROS)' if args.ros else 'trials')
+    # One ROS graph at a time: two in parallel on one domain would hear each other.
+    jobs = 1 if args.ros else args.jobs
+    pool = multiprocessing.get_context('spawn').Pool(jobs) if jobs > 1 else None
+    try:
+        records = _map(tasks, pool, 'trials (ROS)' if args.ros else 'trials')
+        free = summarise_free(_drive_free(args, pool)) if args.free_distance > 0 else None
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
     cells, examples = {}, {}
     for s in scenarios:
         cells[s] = {}
@@ -505,8 +515,7 @@ def run(argv=None) -> dict:
             examples[f'{s}/{m}/all'] = rs
     report = {'scenarios': cells, 'trials': args.trials, 'seed': args.seed,
               'paper': PAPER, 'false_help_per_100m': None}
-    if args.free_distance > 0:
-        free = summarise_free(_drive_free(args))
+    if free is not None:
         report['free_driving'] = free
         report['false_help_per_100m'] = free['false_help_per_100m']
     report['wall_time_s'] = round(time.monotonic() - started, 1)
