@@ -239,8 +239,8 @@ class RunLog:
 
     def mode_spans(self) -> List[Tuple[float, float, str]]:
         """``(t0, t1, mode)`` for every stretch of one mode, up to the end of the log."""
-        end = max([self.end_t] + [float(a[-1]) for a in (self.pose_t, self.uncertainty_t)
-                                   if len(a)])
+        ends = [float(a[-1]) for a in (self.pose_t, self.uncertainty_t) if len(a)]
+        end = max([self.end_t] + ends)
         spans = []
         for i, (t0, mode, _) in enumerate(self.mode_changes):
             t1 = self.mode_changes[i + 1][0] if i + 1 < len(self.mode_changes) else end

@@ -34,8 +34,8 @@ def odom_msg(pose, velocity, seconds):
     x, y, yaw = pose
     v3 = T['geometry_msgs/msg/Vector3']
     q = T['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
-    pose_msg = T['geometry_msgs/msg/Pose'](position=T['geometry_msgs/msg/Point'](x=x, y=y, z=0.0),
-                                          orientation=q)
+    point = T['geometry_msgs/msg/Point'](x=x, y=y, z=0.0)
+    pose_msg = T['geometry_msgs/msg/Pose'](position=point, orientation=q)
     twist = T['geometry_msgs/msg/Twist'](linear=v3(x=velocity[0], y=0.0, z=0.0),
                                          angular=v3(x=0.0, y=0.0, z=velocity[1]))
     import numpy as np

@@ -117,13 +117,16 @@ def test_bad_scans_produce_no_map_and_the_node_keeps_running(graph, bad):
                       every=lambda: (driver.send_odom(), driver.send_scan()), timeout_s=5.0)
 
 
-def test_goal_in_another_frame_is_refused(graph):
+@pytest.mark.parametrize('goal', [
+    conversions.pose_stamped_msg(10.0, 0.0, 0.0, 0.0, frame_id='map'),
+    conversions.pose_stamped_msg(float('nan'), 0.0, 0.0, 0.0),
+], ids=['other frame', 'nan'])
+def test_a_goal_it_cannot_use_is_refused(graph, goal):
     node, driver, executor = graph
-    goal = conversions.pose_stamped_msg(10.0, 0.0, 0.0, 0.0, frame_id='map')
     driver.goal_pub.publish(goal)
     settle(executor)
     for _ in range(5):
         driver.send_odom()
         driver.send_scan()
         settle(executor, 0.05)
-    assert driver.maps == []
+    assert driver.maps == [] and 'goal' in node.reasons._active

@@ -26,10 +26,10 @@ ARGUMENTS = {'use_sim', 'planner', 'scripted_operator', 'namespace', 'params_fil
              'cmd_vel_topic', 'odom_topic', 'scan_topic', 'log_level'}
 
 
-
 def _node_blocks(blocks):
     """``{node name: block}`` of a parameter file keyed ``name`` or ``/**/name``."""
     return {key.split('/')[-1]: block for key, block in blocks.items()}
+
 
 def setup_nodes(source: str) -> set:
     """

@@ -1,7 +1,6 @@
 """The dependency rule of DESIGN.md section 2: cores never touch ROS."""
 
 import ast
-import pathlib
 
 from conftest import REPO
 

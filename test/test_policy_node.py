@@ -108,7 +108,8 @@ def test_velocity_limits_and_path_check():
 def test_cost_maps_in_velocity_and_uncertainty_out(loop):
     node, robot, executor = loop
     robot.goal_pub.publish(conversions.pose_stamped_msg(10.0, 0.0, 0.0, robot.now()))
-    assert spin_until(executor, lambda: len(robot.uncertainty) >= 5 and robot.cmds, every=robot.tick)
+    assert spin_until(executor, lambda: len(robot.uncertainty) >= 5 and robot.cmds,
+                      every=robot.tick)
     assert robot.mode == 'NAVIGATING'
     moving = [conversions.twist_values(c) for c in robot.cmds[-5:]]
     assert all(v > 0.3 for v, _ in moving), f'goal straight ahead, but commands were {moving}'

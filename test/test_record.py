@@ -94,8 +94,12 @@ def test_recorder_on_a_multithreaded_executor_spinning_in_another_thread(tmp_pat
                 scan_pub.publish(LaserScan(ranges=[float(i)] * 8))
                 text_pub.publish(String(data=f'go {i}'))
             deadline = time.monotonic() + 5.0
-            while time.monotonic() < deadline and (recorder.counts['/scan'] < 20 or
-                                                    recorder.counts['/remove/instruction'] < 20):
+
+            def short():
+                counts = recorder.counts
+                return counts['/scan'] < 20 or counts['/remove/instruction'] < 20
+
+            while time.monotonic() < deadline and short():
                 time.sleep(0.01)
             counts = recorder.close()
             assert spinner.is_alive(), 'a recorder callback killed the executor'

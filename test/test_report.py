@@ -87,11 +87,11 @@ def write_live_bag(path, storage='sqlite3', seconds=17.0, wall_offset_s=1.7e9, s
             write('remove/state', _string({'schema': 'remove/state/v1', 'mode': mode,
                                            'since': t, 'reason': reason}), t, 0.001)
 
-        write('goal_pose', T['geometry_msgs/msg/PoseStamped'](
-            header=_header(0.0, 'odom'), pose=T['geometry_msgs/msg/Pose'](
-                position=T['geometry_msgs/msg/Point'](x=14.0, y=0.0, z=0.0),
-                orientation=T['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=0.0, w=1.0))),
-            0.0)
+        goal = T['geometry_msgs/msg/Pose'](
+            position=T['geometry_msgs/msg/Point'](x=14.0, y=0.0, z=0.0),
+            orientation=T['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=0.0, w=1.0))
+        write('goal_pose', T['geometry_msgs/msg/PoseStamped'](header=_header(0.0, 'odom'),
+                                                              pose=goal), 0.0)
         mode = None
         for step in range(int(seconds * 20)):
             t = step * 0.05

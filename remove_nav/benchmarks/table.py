@@ -424,7 +424,7 @@ def _parser():
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument('--trials', type=int, default=10, help='seeded trials per scenario and method')
     p.add_argument('--seed', type=int, default=0, help='seed of the first trial')
-    p.add_argument('--json', metavar='PATH', default='results/bench/table.json',
+    p.add_argument('--json', metavar='PATH', default='bench_results/table.json',
                    help='write the results here; the markdown table and the figure go beside it')
     p.add_argument('--free-distance', type=float, default=1000.0, metavar='M',
                    help='obstacle-free driving for the false-alarm rate [m]; 0: skip it')

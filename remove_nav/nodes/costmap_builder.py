@@ -9,6 +9,7 @@ produces no map, so the policy, seeing no fresh map, stops the robot.
 """
 
 import dataclasses
+import math
 
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
@@ -50,12 +51,15 @@ class CostmapNodeConfig(Settings):
 
 
 def goal_from_msg(msg: PoseStamped, odom_frame: str):
-    """``(x, y)`` of a goal, or a ValueError naming the frame problem."""
+    """``(x, y)`` of a goal, or a ValueError naming what is wrong with it (frame, NaN)."""
     frame = msg.header.frame_id.lstrip('/')
     if frame not in ('', odom_frame):
         raise ValueError(f'goal_pose is in frame {frame!r} but must be in {odom_frame!r} '
                          '(no TF lookup here): publish the goal in the odometry frame')
-    return conversions.pose_stamped_xy(msg)
+    goal = conversions.pose_stamped_xy(msg)
+    if not all(math.isfinite(g) for g in goal):
+        raise ValueError(f'goal_pose is not finite: {goal}')
+    return goal
 
 
 class Reasons:
@@ -75,7 +79,7 @@ class Reasons:
 
 
 class CostmapBuilderNode(Node):
-    """Scans in, cost maps out; the pure work is :class:`~remove_nav.core.costmap.CostmapBuilder`."""
+    """Scans in, cost maps out; the work is :class:`~remove_nav.core.costmap.CostmapBuilder`."""
 
     def __init__(self, **kwargs):
         super().__init__('costmap_builder', **kwargs)
@@ -101,9 +105,9 @@ class CostmapBuilderNode(Node):
     def _on_goal(self, msg):
         try:
             self._goal = goal_from_msg(msg, self.config.odom_frame)
-            self.reasons.clear('goal-frame')
+            self.reasons.clear('goal')
         except ValueError as exc:
-            self.reasons.warn('goal-frame', f'goal ignored: {exc}')
+            self.reasons.warn('goal', f'goal ignored: {exc}')
 
     def _on_scan(self, msg):
         if self._odom is None or self._goal is None:

@@ -118,12 +118,9 @@ class DWABaselineNode(Node):
         try:
             goal = goal_from_msg(msg, self.config.odom_frame)
         except ValueError as exc:
-            self.reasons.warn('goal-frame', f'goal ignored: {exc}')
+            self.reasons.warn('goal', f'goal ignored: {exc}')
             return
-        if not all(math.isfinite(g) for g in goal):
-            self.reasons.warn('goal-nan', f'goal ignored: not finite {goal}')
-            return
-        self.reasons.clear('goal-frame', 'goal-nan')
+        self.reasons.clear('goal')
         if goal == self._goal:
             return          # the same goal heard on both subscriptions
         self._goal = goal

@@ -198,11 +198,9 @@ class PolicyNode(Node):
         try:
             goal = goal_from_msg(msg, self.config.odom_frame)
         except ValueError as exc:
-            self.reasons.warn('goal-frame', f'goal ignored: {exc}')
+            self.reasons.warn('goal', f'goal ignored: {exc}')
             return
-        if not all(math.isfinite(g) for g in goal):
-            self.reasons.warn('goal-nan', f'goal ignored: not finite {goal}')
-            return
+        self.reasons.clear('goal')
         self._goal = goal
         self.get_logger().info(f'new goal ({goal[0]:.2f}, {goal[1]:.2f})')
         if self.mode in (IDLE, GOAL_REACHED):
