@@ -49,7 +49,7 @@ from remove_nav.core.changepoint import ChangepointConfig, OnlineChangepointDete
 from remove_nav.core.costmap import (CostmapBuilder, CostmapConfig, costmap_to_occupancy_values,
                                      map_origin, obstacle_layer_from_occupancy, ScanError)
 from remove_nav.core.paths import config_dir
-from remove_nav.core.safety import obstacle_in_path
+from remove_nav.core.safety import obstacle_in_path, ProgressWatch
 from remove_nav.core.settings import ConfigError
 from remove_nav.report import (CostmapSnapshot, EXECUTING_FEEDBACK, fill_poses, finish_path,
                                GOAL_REACHED, HelpRequest, LOG_TOPICS, NAVIGATING,
@@ -246,7 +246,7 @@ class _Replay:
         events.sort(key=lambda e: (e[0], e[1]))
         self.events = [(clock(r), kind, value) for r, kind, value in events]
         self.use_state = bool(rec.states)
-        self._progress = None
+        self.progress = ProgressWatch(settings.progress_timeout_s, settings.progress_distance)
         self._blocked = False
         if goal is not None:
             self.fixed_goal = (float(goal[0]), float(goal[1]))
@@ -328,7 +328,7 @@ class _Replay:
                 if new_mode != own_mode:
                     if new_mode == NAVIGATING:
                         detector.reset(hold_off=False)
-                    self._progress = None
+                    self.progress.restart()
                     own_modes.append((float(tick), new_mode, 'within the goal tolerance'
                                       if new_mode == GOAL_REACHED else 'replaying'))
                     own_mode = new_mode
@@ -342,7 +342,7 @@ class _Replay:
             # Like the live monitor, which listens until it has heard a state.
             feeding = mode in (None, NAVIGATING) if self.use_state else own_mode == NAVIGATING
             if not feeding:
-                self._progress = None
+                self.progress.restart()
                 continue
             pose = tuple(float(v) for v in odom)
             request = self._stalled(float(tick), distance, pose, out.epistemic)
@@ -371,23 +371,17 @@ class _Replay:
                 self.log.help_requests.append(HelpRequest(float(tick), pose, request, snapshot))
                 # Without the recorded run's state the robot is taken to move on at once.
                 detector.reset(hold_off=True)
-                self._progress = None
+                self.progress.restart()
         self._finish(samples, changepoints, own_modes, rejected, stale, goal)
 
     def _stalled(self, now, distance, pose, epistemic) -> Optional[dict]:
         """The policy node's progress watchdog: a request when the goal gets no closer."""
-        settings = self.settings
-        if settings.progress_timeout_s <= 0:
-            return None
-        if self._progress is None or distance < self._progress[0] - settings.progress_distance:
-            self._progress = (distance, now)
-            return None
-        if now - self._progress[1] < settings.progress_timeout_s:
+        if not self.progress.stalled(distance, now):
             return None
         return self._policy_help(now, pose, 'no progress',
                                  f'I have not got closer to the goal in '
-                                 f'{settings.progress_timeout_s:g} s. Tell me which way to go.',
-                                 epistemic)
+                                 f'{self.settings.progress_timeout_s:g} s. Tell me which way '
+                                 'to go.', epistemic)
 
     @staticmethod
     def _policy_help(now, pose, reason, message, epistemic) -> dict:
@@ -398,7 +392,7 @@ class _Replay:
 
     def _on_state(self, previous, mode):
         # The policy node restarts its progress watch on every change of state.
-        self._progress = None
+        self.progress.restart()
         # The live monitor: a fresh start on NAVIGATING, with the hold-off after help.
         if mode == NAVIGATING and previous != NAVIGATING:
             self.detector.reset(hold_off=previous in (WAITING_FOR_HELP, EXECUTING_FEEDBACK))

@@ -15,7 +15,7 @@ import numpy as np
 from remove_nav.core.changepoint import OnlineChangepointDetector
 from remove_nav.core.costmap import CostmapBuilder, CostmapConfig
 from remove_nav.core.executor import StepExecutor
-from remove_nav.core.safety import obstacle_in_path, velocity_limit
+from remove_nav.core.safety import obstacle_in_path, ProgressWatch, velocity_limit
 from remove_sim.evaluation import nearest_obstacle
 from remove_sim.operator import ScriptedOperator
 from remove_sim.world import HuskyWorld
@@ -89,7 +89,7 @@ def run_episode(world: HuskyWorld, policy, changepoint, translator=None, seed: i
     scan_every = max(1, int(round(control_hz / sc.lidar.rate_hz)))
     mode, helps, poses, modes = 'NAVIGATING', [], [], []
     obstacle_layer = None
-    progress = None
+    progress = ProgressWatch(progress_timeout_s, progress_distance)
     still = _Stillness(give_up_s)
     stuck = False
     tick = 0
@@ -114,10 +114,7 @@ def run_episode(world: HuskyWorld, policy, changepoint, translator=None, seed: i
             out = policy.act(policy.featurize(grid, world.distance_to_goal))
             action = policy.action_set[out.action]
             reason = ''
-            distance = world.distance_to_goal
-            if progress is None or distance < progress[0] - progress_distance:
-                progress = (distance, world.time)
-            if world.time - progress[1] >= progress_timeout_s > 0:
+            if progress.stalled(world.distance_to_goal, world.time):
                 reason = 'no progress'
             elif detector.update(out.epistemic).help:
                 reason = 'uncertainty rose'
@@ -127,7 +124,8 @@ def run_episode(world: HuskyWorld, policy, changepoint, translator=None, seed: i
                 event = HelpEvent(world.time, pose, reason,
                                   nearest_obstacle(world, pose[0], pose[1]))
                 helps.append(event)
-                mode, progress = 'WAITING_FOR_HELP', None
+                mode = 'WAITING_FOR_HELP'
+                progress.restart()
                 if translator is not None:
                     answer = operator.answer(pose)
                     translation = translator.translate(answer.text)
@@ -144,7 +142,8 @@ def run_episode(world: HuskyWorld, policy, changepoint, translator=None, seed: i
             command = executor.update(pose, world.time)
             v, omega = command.v, command.omega
             if command.finished:
-                mode, progress = 'NAVIGATING', None
+                mode = 'NAVIGATING'
+                progress.restart()
                 detector.reset(hold_off=True)
             elif command.done:
                 mode = 'WAITING_FOR_HELP'

@@ -268,3 +268,17 @@ def test_grid_action_sets_are_refused():
 def test_config_is_validated():
     with pytest.raises(ConfigError, match='max_linear_speed must be in'):
         ExecutorConfig(max_linear_speed=0.0)
+
+
+def test_the_progress_watch_asks_only_when_the_goal_stops_coming_closer():
+    from remove_nav.core.safety import ProgressWatch
+    watch = ProgressWatch(timeout_s=15.0, distance=0.5)
+    # Closing in at 0.5 m/s: never stalled.
+    assert not any(watch.stalled(20.0 - 0.5 * t, t) for t in range(0, 30))
+    # Then wandering about 5 m from the goal (the last real progress at t = 30): stalled
+    # 15 s later, and from then on.
+    assert [t for t in range(30, 60) if watch.stalled(5.2 + 0.1 * (t % 2), t)] == \
+        list(range(45, 60))
+    watch.restart()
+    assert not watch.stalled(5.2, 60.0), 'someone else drove: start over'
+    assert not ProgressWatch(0.0, 0.5).stalled(5.0, 1e9), '0 disables it'

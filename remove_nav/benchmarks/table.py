@@ -107,6 +107,32 @@ def obstacle_ahead(obstacles, pose, half_angle_deg=AHEAD_HALF_ANGLE_DEG) -> floa
     return max(best, 0.0)
 
 
+def _help(obstacles, pose, t, reason, status='', instruction='') -> dict:
+    """A help request's record: when, where, why, what was said, what lay ahead."""
+    x, y = pose[0], pose[1]
+    return {'time': round(float(t), 2), 'reason': reason,
+            'nearest_obstacle': round(min((o.distance_to(x, y) for o in obstacles),
+                                          default=math.inf), 3),
+            'obstacle_ahead': round(obstacle_ahead(obstacles, pose), 3),
+            'status': status, 'instruction': instruction,
+            'pose': [round(float(v), 3) for v in pose]}
+
+
+def _record(task, reached, collided, stuck, t, path_length, straight_line, helps) -> dict:
+    return {'scenario': task.scenario, 'method': task.method, 'seed': task.seed,
+            'reached': bool(reached), 'collided': bool(collided), 'stuck': bool(stuck),
+            'time': round(float(t), 3), 'path_length': round(float(path_length), 3),
+            'straight_line': round(float(straight_line), 3), 'helps': helps}
+
+
+def _scene(world, path) -> dict:
+    """The path and the concrete world, for the figure's maps."""
+    sc = world.scenario
+    return {'path': np.round(np.asarray(path, dtype=np.float64), 3).tolist(),
+            'obstacles': [dataclasses.asdict(o) for o in sc.obstacles],
+            'start': [sc.start.x, sc.start.y], 'goal': list(world.goal)}
+
+
 def run_trial(task: Task) -> dict:
     """One episode of one method in one seeded world; a JSON-ready record."""
     if task.ros:
@@ -123,25 +149,13 @@ def run_trial(task: Task) -> dict:
             result = run_episode(world, parts['policy'], parts['changepoint'], translator,
                                  seed=task.seed, give_up_s=task.give_up_s)
         obstacles = world.scenario.obstacles
-        record = {
-            'scenario': task.scenario, 'method': task.method, 'seed': task.seed,
-            'reached': bool(result.reached), 'collided': bool(result.collided),
-            'stuck': bool(result.stuck), 'time': round(result.time, 3),
-            'path_length': round(result.path_length, 3),
-            'straight_line': round(result.straight_line, 3),
-            'helps': [{'time': round(h.time, 2), 'reason': h.reason,
-                       'nearest_obstacle': round(h.nearest_obstacle, 3),
-                       'obstacle_ahead': round(obstacle_ahead(obstacles, h.pose), 3),
-                       'status': h.status, 'instruction': h.instruction,
-                       'pose': [round(p, 3) for p in h.pose]}
-                      for h in result.helps],
-        }
+        record = _record(task, result.reached, result.collided, result.stuck, result.time,
+                         result.path_length, result.straight_line,
+                         [_help(obstacles, h.pose, h.time, h.reason, h.status, h.instruction)
+                          for h in result.helps])
         if task.keep_path:
-            poses = result.poses[::10, :2]
-            record['path'] = np.round(np.vstack([poses, result.poses[-1:, :2]]), 3).tolist()
-            record['obstacles'] = [dataclasses.asdict(o) for o in obstacles]
-            record['start'] = [world.scenario.start.x, world.scenario.start.y]
-            record['goal'] = list(world.goal)
+            record.update(_scene(world, np.vstack([result.poses[::10, :2],
+                                                   result.poses[-1:, :2]])))
     return record
 
 
@@ -194,33 +208,19 @@ def run_ros_trial(task: Task, wall_limit_s: float = 600.0) -> dict:
             obstacles = world.scenario.obstacles
             helps = []
             for h in observer.helps:
-                pose = (h['pose']['x'], h['pose']['y'], h['pose']['yaw']) if h.get('pose') \
-                    else (st['pose']['x'], st['pose']['y'], st['pose']['yaw'])
-                helps.append({'time': round(float(h.get('stamp', 0.0)), 2),
-                              'reason': h.get('reason', ''),
-                              'nearest_obstacle': round(min(
-                                  (o.distance_to(pose[0], pose[1]) for o in obstacles),
-                                  default=math.inf), 3),
-                              'obstacle_ahead': round(obstacle_ahead(obstacles, pose), 3),
-                              'status': '', 'instruction': '',
-                              'pose': [round(p, 3) for p in pose]})
+                p = h.get('pose') or st['pose']
+                helps.append(_help(obstacles, (p['x'], p['y'], p['yaw']),
+                                   float(h.get('stamp', 0.0)), h.get('reason', '')))
             for h, f in zip(helps, observer.feedback):
                 h['instruction'] = f.get('instruction', '')
                 h['status'] = 'ok' if f.get('status') == 'accepted' else f.get('status', '')
             reached = bool(st['goal_reached'] and not st['collided'])
-            record = {
-                'scenario': task.scenario, 'method': task.method, 'seed': task.seed,
-                'reached': reached, 'collided': bool(st['collided']),
-                'stuck': stuck and not reached, 'time': round(st['time'], 3),
-                'path_length': round(st['distance_travelled'], 3),
-                'straight_line': round(world.scenario.straight_line_distance, 3),
-                'helps': helps, 'ros': True, 'wall_s': round(wall, 1),
-            }
+            record = _record(task, reached, st['collided'], stuck and not reached, st['time'],
+                             st['distance_travelled'], world.scenario.straight_line_distance,
+                             helps)
+            record.update(ros=True, wall_s=round(wall, 1))
             if task.keep_path:
-                record['path'] = [[round(x, 3), round(y, 3)] for x, y, _ in poses]
-                record['obstacles'] = [dataclasses.asdict(o) for o in obstacles]
-                record['start'] = [world.scenario.start.x, world.scenario.start.y]
-                record['goal'] = list(world.goal)
+                record.update(_scene(world, [(x, y) for x, y, _ in poses]))
     finally:
         rclpy.try_shutdown(context=context)
     return record

@@ -32,3 +32,33 @@ def obstacle_in_path(obstacle, costmap: CostmapConfig, v: float, distance: float
     cols = (ahead > half_length - costmap.resolution) & (ahead <= half_length + distance)
     rows = np.abs(builder_xs) <= half_width
     return bool(obstacle[np.ix_(rows, cols)].any())
+
+
+class ProgressWatch:
+    """
+    The no-progress check of the policy: stalled when the goal has not come ``distance``
+    closer within ``timeout_s`` of the policy driving.
+
+    Out of distribution the members can pick near-random actions and wander without a new rise
+    of uncertainty to detect; this asks for help then. :meth:`restart` whenever someone else
+    takes over (waiting for help, executing the operator's steps, a new goal).
+
+    :param timeout_s: how long without progress [s]; 0 disables the check.
+    :param distance: the progress that counts [m].
+    """
+
+    def __init__(self, timeout_s: float, distance: float):
+        self.timeout_s, self.distance = float(timeout_s), float(distance)
+        self._best = None            # (best goal distance, when it was reached)
+
+    def restart(self):
+        self._best = None
+
+    def stalled(self, goal_distance: float, t: float) -> bool:
+        """Take the distance to the goal at time ``t`` [m, s]; True when progress stalled."""
+        if self.timeout_s <= 0:
+            return False
+        if self._best is None or goal_distance < self._best[0] - self.distance:
+            self._best = (goal_distance, t)
+            return False
+        return t - self._best[1] >= self.timeout_s

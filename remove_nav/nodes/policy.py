@@ -35,7 +35,7 @@ from remove_nav.core.costmap import (CostmapBuilder, CostmapConfig, obstacle_lay
                                      ScanError)
 from remove_nav.core.executor import ExecutorConfig, StepError, StepExecutor
 from remove_nav.core.policy import EnsemblePolicy, PolicyFileError
-from remove_nav.core.safety import obstacle_in_path, velocity_limit
+from remove_nav.core.safety import obstacle_in_path, ProgressWatch, velocity_limit
 from remove_nav.core.settings import setting, Settings
 from remove_nav.nodes.costmap_builder import goal_from_msg, Reasons
 from remove_nav.nodes import run_node
@@ -119,7 +119,7 @@ class PolicyNode(Node):
         self._help_published = -math.inf
         self._instruction = ''
         self.last_command = (0.0, 0.0)
-        self._progress = None           # (best goal distance, when) while navigating
+        self.progress = ProgressWatch(cfg.progress_timeout_s, cfg.progress_distance)
 
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.cmd_pub = self.create_publisher(conversions.velocity_type(cfg.cmd_vel_stamped),
@@ -150,7 +150,7 @@ class PolicyNode(Node):
         if mode != self.mode or reason != self.mode_reason:
             self.get_logger().info(f'{self.mode} -> {mode}' + (f': {reason}' if reason else ''))
         self.mode, self.mode_reason, self.mode_since = mode, reason, self.now()
-        self._progress = None
+        self.progress.restart()
         self.state_pub.publish(conversions.json_msg(self.state()))
 
     def state(self) -> dict:
@@ -331,18 +331,12 @@ class PolicyNode(Node):
 
     def _stalled(self, distance, now, pose) -> bool:
         """Ask for help when the policy makes no progress (wandering where it is unsure)."""
-        cfg = self.config
-        if cfg.progress_timeout_s <= 0:
-            return False
-        if self._progress is None or distance < self._progress[0] - cfg.progress_distance:
-            self._progress = (distance, now)
-            return False
-        if now - self._progress[1] < cfg.progress_timeout_s:
+        if not self.progress.stalled(distance, now):
             return False
         self._stop()
         self._ask(now, pose, 'no progress',
-                  f'I have not got closer to the goal in {cfg.progress_timeout_s:g} s. Tell me '
-                  'which way to go.')
+                  f'I have not got closer to the goal in {self.config.progress_timeout_s:g} s. '
+                  'Tell me which way to go.')
         self._set_mode(WAITING_FOR_HELP, 'no progress toward the goal')
         return True
 
