@@ -1,5 +1,7 @@
 """Thin rclpy nodes: message -> conversions -> core -> conversions -> publish."""
 
+import signal
+
 from remove_nav.core.settings import ConfigError
 
 
@@ -24,9 +26,20 @@ def run_node(factory, name, args=None, startup_errors=()):
         rclpy.try_shutdown()
         raise SystemExit(2)
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        try:
+            rclpy.spin(node)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        _ignore_interrupts()
+    except KeyboardInterrupt:
+        # rclpy's handler shuts the context down and passes Ctrl-C on to Python's: spin can
+        # end on the first and the KeyboardInterrupt land a moment later, here.
+        _ignore_interrupts()
     finally:
+        # Cleanup (zero velocity, closing the simulator) must not be cut short.
         node.destroy_node()
         rclpy.try_shutdown()
+
+
+def _ignore_interrupts():
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
