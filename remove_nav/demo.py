@@ -113,6 +113,9 @@ def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
                           f'{len(observer.helps)}', flush=True)
             wall = time.monotonic() - started
             time.sleep(0.3)   # let the last messages reach the bag
+            # Stop spinning before the nodes go: a timer or wait set on a destroyed node raises.
+            executor.shutdown(timeout_sec=5.0)
+            thread.join(timeout=5.0)
             recorder.close()
             world = sim.world
             summary = {
