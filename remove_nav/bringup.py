@@ -10,6 +10,7 @@ import argparse
 import contextlib
 import pathlib
 import sys
+import threading
 from typing import List, Optional
 
 import rclpy
@@ -72,6 +73,28 @@ def build_nodes(context=None, use_sim: bool = True, scenario: Optional[str] = No
 
 def ros_args(params_file) -> List[str]:
     return ['--ros-args', '--params-file', str(params_file)]
+
+
+@contextlib.contextmanager
+def spinning(executor, period_s: float = 0.05):
+    """
+    Spin ``executor`` on a thread of its own for the ``with`` block; when the block ends the
+    thread has stopped, so the executor can be shut down and the nodes destroyed safely
+    (``executor.spin`` on a thread races with both).
+    """
+    stop = threading.Event()
+
+    def loop():
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=period_s)
+
+    thread = threading.Thread(target=loop, name='spinning', daemon=True)
+    thread.start()
+    try:
+        yield thread
+    finally:
+        stop.set()
+        thread.join(timeout=5.0)
 
 
 @contextlib.contextmanager

@@ -69,7 +69,7 @@ def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
     """
     import rclpy
     from rclpy.context import Context
-    from remove_nav.bringup import build_nodes, DEFAULT_PARAMS, ros_args, running
+    from remove_nav.bringup import build_nodes, DEFAULT_PARAMS, ros_args, running, spinning
     from remove_nav.core.bags import REMOVE_TOPICS
     from remove_nav.record import BagRecorder
     from remove_sim import load_scenario
@@ -100,9 +100,7 @@ def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
         sim = nodes[0]
         started = time.monotonic()
         last_print = -1.0
-        with running(nodes, context=context, threads=4) as executor:
-            thread = threading.Thread(target=executor.spin, daemon=True)
-            thread.start()
+        with running(nodes, context=context, threads=4) as executor, spinning(executor):
             while not observer.finished and time.monotonic() - started < wall_limit_s:
                 time.sleep(0.05)
                 s = observer.status
@@ -113,9 +111,6 @@ def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
                           f'{len(observer.helps)}', flush=True)
             wall = time.monotonic() - started
             time.sleep(0.3)   # let the last messages reach the bag
-            # Stop spinning before the nodes go: a timer or wait set on a destroyed node raises.
-            executor.shutdown(timeout_sec=5.0)
-            thread.join(timeout=5.0)
             recorder.close()
             world = sim.world
             summary = {

@@ -102,20 +102,29 @@ def alive(procs):
 
 
 def test_help_request_instruction_steps_goal(tmp_path):
-    with ros_context() as context, graph(tmp_path) as procs:
+    with ros_context() as context:
+        # The watcher exists before the graph, so it matches every publisher as it appears.
         watcher = Watcher(context=context)
-        with executor_with(context, watcher) as executor:
+        with graph(tmp_path) as procs, executor_with(context, watcher) as executor:
             reached = spin_until(executor, lambda: watcher.status is not None and (
                 watcher.status['goal_reached'] or watcher.status['collided']), timeout_s=240)
-            logs = {p.name: p.read_text()[-1500:] for p in tmp_path.glob('*.log')}
+            logs = {p.stem: p.read_text() for p in tmp_path.glob('*.log')}
             assert reached, f'status {watcher.status}; logs {logs}'
             assert watcher.status['goal_reached'] and not watcher.status['collided']
-            asked = [h for h in watcher.helps if not h.get('republished')]
-            assert asked, 'the tree should have made the robot ask for help'
-            assert watcher.sequences and watcher.sequences[0]['command'] == 'execute'
+            # Each node's own account: the monitor asked, the operator answered in words, the
+            # policy carried the steps out and moved on. (A run can be over in a few seconds
+            # of wall clock once the simulator runs free, before a late subscriber has heard a
+            # one-off message; the logs do not race.)
+            assert 'help requested' in logs['uncertainty_monitor'], logs
+            assert 'operator says' in logs['scripted_operator'], logs
+            policy = logs['policy']
+            assert 'WAITING_FOR_HELP -> EXECUTING_FEEDBACK' in policy, policy
+            assert 'EXECUTING_FEEDBACK -> NAVIGATING' in policy, policy
             # The operator's last steps may carry it into the goal; then the policy says so.
             assert spin_until(executor, lambda: watcher.mode == 'GOAL_REACHED', timeout_s=60)
-            assert 'EXECUTING_FEEDBACK' in [s['mode'] for s in watcher.states]
+            heard = [h for h in watcher.helps if not h.get('republished')]
+            assert all(h.get('schema') == 'remove/help_request/v1' for h in heard)
+            assert all(q.get('command') == 'execute' for q in watcher.sequences)
             assert all(alive(procs).values()), alive(procs)
 
 

@@ -28,7 +28,6 @@ import math
 import multiprocessing
 import pathlib
 import sys
-import threading
 import time
 from typing import Dict, List
 
@@ -168,7 +167,7 @@ def run_ros_trial(task: Task, wall_limit_s: float = 600.0) -> dict:
     import rclpy
     from rclpy.context import Context
 
-    from remove_nav.bringup import build_nodes, DEFAULT_PARAMS, ros_args, running
+    from remove_nav.bringup import build_nodes, DEFAULT_PARAMS, ros_args, running, spinning
     from remove_nav.demo import _observer
 
     context = Context()
@@ -181,28 +180,26 @@ def run_ros_trial(task: Task, wall_limit_s: float = 600.0) -> dict:
         observer = _observer(context)
         sim = nodes[0]
         poses, anchor, stuck = [], None, False
+        started = time.monotonic()
         with running(nodes + [observer], context=context, threads=4) as executor:
-            thread = threading.Thread(target=executor.spin, daemon=True)
-            thread.start()
-            started = time.monotonic()
-            while not observer.finished and time.monotonic() - started < wall_limit_s:
-                time.sleep(0.02)
-                st = observer.status
-                if st is None:
-                    continue
-                here = (st['pose']['x'], st['pose']['y'], st['time'])
-                if not poses or here[2] - poses[-1][2] >= 0.5:
-                    poses.append(here)
-                if anchor is None or math.hypot(here[0] - anchor[0], here[1] - anchor[1]) > 0.1:
-                    anchor = here
-                if task.give_up_s > 0 and here[2] - anchor[2] >= task.give_up_s:
-                    stuck = True
-                    break
-            time.sleep(0.2)
+            with spinning(executor):
+                while not observer.finished and time.monotonic() - started < wall_limit_s:
+                    time.sleep(0.02)
+                    st = observer.status
+                    if st is None:
+                        continue
+                    here = (st['pose']['x'], st['pose']['y'], st['time'])
+                    if not poses or here[2] - poses[-1][2] >= 0.5:
+                        poses.append(here)
+                    if anchor is None or math.hypot(here[0] - anchor[0],
+                                                    here[1] - anchor[1]) > 0.1:
+                        anchor = here
+                    if task.give_up_s > 0 and here[2] - anchor[2] >= task.give_up_s:
+                        stuck = True
+                        break
+                time.sleep(0.2)
+            # Not spinning any more; the nodes (and the simulated world) are still there.
             wall = time.monotonic() - started
-            # Stop spinning before the nodes go: a wait set on a destroyed node raises.
-            executor.shutdown(timeout_sec=5.0)
-            thread.join(timeout=5.0)
             st = sim.status()
             world = sim.world
             obstacles = world.scenario.obstacles
