@@ -84,8 +84,8 @@ def test_a_jump_raises_one_help_request_with_the_schema(graph):
     assert len(policy.requests) == 1
 
 
-def test_after_feedback_the_detector_resets_with_a_hold_off(graph):
-    monitor, policy, executor = graph
+def ask_and_move_on(monitor, policy, executor):
+    """An obstacle makes it ask; the operator's steps are carried out; the policy moves on."""
     policy.state('NAVIGATING')
     spin_until(executor, lambda: monitor.mode == 'NAVIGATING')
     feed(executor, policy, np.concatenate([free_stream(60), np.full(6, 1.3)]))
@@ -93,6 +93,11 @@ def test_after_feedback_the_detector_resets_with_a_hold_off(graph):
     for mode in ('WAITING_FOR_HELP', 'EXECUTING_FEEDBACK', 'NAVIGATING'):
         policy.state(mode)
         assert spin_until(executor, lambda: monitor.mode == mode)
+
+
+def test_after_feedback_the_detector_resets_with_a_hold_off(graph):
+    monitor, policy, executor = graph
+    ask_and_move_on(monitor, policy, executor)
     # Moving on with the obstacle out of view: nothing to ask, in the hold-off or after.
     hold_off = monitor.config.changepoint.hold_off
     feed(executor, policy, free_stream(3 * hold_off, seed=3))
@@ -105,13 +110,7 @@ def test_after_feedback_the_detector_resets_with_a_hold_off(graph):
 
 def test_still_unsure_once_the_hold_off_is_over_it_asks_again(graph):
     monitor, policy, executor = graph
-    policy.state('NAVIGATING')
-    spin_until(executor, lambda: monitor.mode == 'NAVIGATING')
-    feed(executor, policy, np.concatenate([free_stream(60), np.full(6, 1.3)]))
-    assert spin_until(executor, lambda: policy.requests, timeout_s=3.0)
-    for mode in ('WAITING_FOR_HELP', 'EXECUTING_FEEDBACK', 'NAVIGATING'):
-        policy.state(mode)
-        assert spin_until(executor, lambda: monitor.mode == mode)
+    ask_and_move_on(monitor, policy, executor)
     # The steps did not get it past: the level is as high as when it asked. Not during the
     # hold-off, but right after it, it asks again.
     hold_off = monitor.config.changepoint.hold_off

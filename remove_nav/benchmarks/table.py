@@ -29,7 +29,7 @@ import multiprocessing
 import pathlib
 import sys
 import time
-from typing import Dict, List
+from typing import List
 
 import numpy as np
 
@@ -332,7 +332,8 @@ def markdown(report: dict) -> str:
     return '\n'.join(lines) + '\n'
 
 
-def figure(report: dict, examples: Dict[str, dict], path: pathlib.Path):
+def figure(report: dict, records: List[dict], path: pathlib.Path):
+    """Success and length beside the paper's, where RE-MOVE asked, the first trial on each map."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -361,7 +362,8 @@ def figure(report: dict, examples: Dict[str, dict], path: pathlib.Path):
             ax.set_ylim(0, 1.05)
             ax.legend(fontsize=8, loc='lower left')
     ax = fig.add_subplot(grid[0, 2])
-    asked = [h for s in names for r in examples.get(f'{s}/remove/all', []) for h in r['helps']]
+    asked = [h for r in records if r['scenario'] in names and r['method'] == 'remove'
+             for h in r['helps']]
     reasons = sorted({h['reason'] for h in asked})
     bins = np.arange(0, 4.01, 0.25)
     ax.hist([[min(h['obstacle_ahead'], 3.99) for h in asked if h['reason'] == k]
@@ -376,7 +378,7 @@ def figure(report: dict, examples: Dict[str, dict], path: pathlib.Path):
         ax = fig.add_subplot(grid[1, col])
         drawn = False
         for m in ('dwa', 'remove', 'remove_no_feedback'):
-            r = examples.get(f'{s}/{m}')
+            r = next((r for r in records if r['scenario'] == s and r['method'] == m), None)
             if r is None:
                 continue
             if not drawn:
@@ -498,7 +500,7 @@ def run(argv=None) -> dict:
         if pool is not None:
             pool.close()
             pool.join()
-    cells, examples = {}, {}
+    cells = {}
     for s in scenarios:
         cells[s] = {}
         for m in methods:
@@ -508,8 +510,6 @@ def run(argv=None) -> dict:
                 cells[s][m]['asked_before_contact'] = sum(
                     bool(r['helps']) and not (r['collided'] and r['helps'][0]['time'] >= r['time'])
                     for r in rs) / len(rs)
-            examples[f'{s}/{m}'] = rs[0]
-            examples[f'{s}/{m}/all'] = rs
     report = {'scenarios': cells, 'trials': args.trials, 'seed': args.seed,
               'paper': PAPER, 'false_help_per_100m': None}
     if free is not None:
@@ -523,7 +523,7 @@ def run(argv=None) -> dict:
     table = markdown(report)
     out.with_suffix('.md').write_text(table)
     if not args.no_figure:
-        figure(report, examples, out.with_suffix('.png'))
+        figure(report, records, out.with_suffix('.png'))
     out.write_text(json.dumps(report, indent=2))
     (out.parent / f'{out.stem}_trials.json').write_text(json.dumps(records))
     print(table)

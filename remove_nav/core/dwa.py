@@ -129,7 +129,6 @@ class DWAPlanner:
         self.goal: Optional[Tuple[float, float]] = None
         self.navfn: Optional[np.ndarray] = None
         self._planned_at = -math.inf
-        self._stale = True
 
     # --- map and plan ----------------------------------------------------------------------
     def reset(self, pose, goal):
@@ -139,7 +138,6 @@ class DWAPlanner:
         self.grid = ObstacleGrid.covering([pose[:2], self.goal], c.map_margin, c.resolution)
         self.navfn = None
         self._planned_at = -math.inf
-        self._stale = True
 
     def observe(self, pose, points, t: float):
         """Add a scan's returns (``(N, 2)`` in base_link) taken at ``pose``, time ``t`` [s]."""
@@ -149,7 +147,6 @@ class DWAPlanner:
         if not self.grid.cells(np.asarray(pose[:2], dtype=np.float64))[2]:
             self.reset(pose, self.goal)      # driven off the map: start a new one here
         self.grid.mark(pose, points, c.obstacle_range, c.raytrace_range)
-        self._stale = True
         if self.navfn is None or t - self._planned_at >= c.replan_period:
             self._replan(t)
 
@@ -159,7 +156,6 @@ class DWAPlanner:
         self.navfn = navigation_function(self.grid, self.goal, inscribed, c.inflation_radius,
                                          c.cost_scaling_factor, c.inflation_weight)
         self._planned_at = t
-        self._stale = False
 
     def has_path(self, pose) -> bool:
         """Whether the navigation function reaches the goal from ``pose``."""
