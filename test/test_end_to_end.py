@@ -193,8 +193,9 @@ def test_losing_the_scan_means_zero_velocity(tmp_path):
         cmds = []
         watcher.create_subscription(TwistStamped, 'cmd_vel', cmds.append, 50)
         with executor_with(context, watcher) as executor:
-            assert spin_until(executor, lambda: any(c.twist.linear.x > 0 for c in cmds),
-                              timeout_s=60), 'the policy never drove'
+            # Driving, and the simulator's 5 Hz status heard (the kill time is read from it).
+            assert spin_until(executor, lambda: any(c.twist.linear.x > 0 for c in cmds) and
+                              watcher.status is not None, timeout_s=60), 'the policy never drove'
             # No more cost maps (the scan's only consumer dies): the policy's input is stale.
             procs['costmap_builder'].kill()
             t_kill = watcher.status['time']
