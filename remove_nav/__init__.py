@@ -1,3 +1,5 @@
 """RE-MOVE for ROS 2 Jazzy: a learned navigation policy that asks for help and moves on."""
 
-__version__ = '0.1.0'
+from remove_nav.core import __version__
+
+__all__ = ['__version__']

@@ -11,10 +11,12 @@ import contextlib
 import pathlib
 import sys
 import threading
+import time
 from typing import List, Optional
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
+                             SingleThreadedExecutor, TimeoutException)
 from rclpy.parameter import Parameter
 
 from remove_nav.core.paths import config_dir
@@ -25,7 +27,7 @@ DEFAULT_PARAMS = config_dir() / 'remove_nav.yaml'
 def build_nodes(context=None, use_sim: bool = True, scenario: Optional[str] = None,
                 seed: Optional[int] = None, operator: str = 'scripted', lockstep: bool = False,
                 real_time_factor: Optional[float] = None, gui: bool = False,
-                llm: bool = True, planner: str = 'remove') -> List:
+                llm: bool = True, planner: str = 'remove', driven: bool = False) -> List:
     """
     Create the graph's nodes (the caller adds them to an executor and destroys them).
 
@@ -33,6 +35,7 @@ def build_nodes(context=None, use_sim: bool = True, scenario: Optional[str] = No
     :param operator: ``scripted`` (the simulated person, only with the simulator), ``none``
         (nobody answers; a console or a real person may, on remove/instruction).
     :param lockstep: the simulator waits for each control period's cmd_vel.
+    :param driven: the simulator has no loop of its own: :class:`Lockstep` drives it.
     :param planner: ``remove`` (cost map, policy, monitor, language) or ``dwa`` (the
         ``dwa_baseline`` node in their place; nobody is asked anything).
     """
@@ -56,7 +59,7 @@ def build_nodes(context=None, use_sim: bool = True, scenario: Optional[str] = No
             overrides.append(Parameter('real_time_factor', value=float(real_time_factor)))
         if lockstep:
             overrides.append(Parameter('lockstep_hz', value=20.0))
-        nodes.append(HuskySimNode(parameter_overrides=overrides, **common))
+        nodes.append(HuskySimNode(driven=driven, parameter_overrides=overrides, **common))
         if operator == 'scripted':
             op = [p for p in overrides if p.name in ('scenario', 'seed')]
             nodes.append(ScriptedOperatorNode(parameter_overrides=sim_time + op, **common))
@@ -109,6 +112,97 @@ def running(nodes, context=None, threads: int = 4):
         # Stop spinning first: a node destroyed under a running timer (the simulator's
         # physics client) raises in the executor's threads.
         executor.shutdown(timeout_sec=5.0)
+        for node in reversed(nodes):
+            node.destroy_node()
+
+
+class Lockstep:
+    """
+    The graph of one process in deterministic lockstep with the simulator.
+
+    One thread runs every callback, in cycles of one control period. At each control instant
+    ``t_k`` the simulator publishes odometry, then (when one is due) a scan, then the clock,
+    and after each the graph is run until nothing is left to do: the cost map of the scan at
+    ``t_k`` is in the policy's hands before its tick at ``t_k``, and what the tick sets off
+    (the monitor's request, the operator's words, the steps) is handled before the world
+    moves on. The same inputs give the same ticks, run after run; the in-process runner
+    (:mod:`remove_nav.episode`) follows the same cycle.
+
+    :param nodes: every node of the graph, the driven ``husky_sim`` among them.
+    :param control_hz: the policy's control rate [Hz].
+    """
+
+    def __init__(self, nodes, context=None, control_hz: float = 20.0):
+        from remove_sim.sim_node import HuskySimNode
+        self.sim = next(n for n in nodes if isinstance(n, HuskySimNode))
+        self.period = 1.0 / control_hz
+        self.executor = SingleThreadedExecutor(context=context)
+        for node in nodes:
+            self.executor.add_node(node)
+        self.callbacks = 0
+
+    def warm_up(self, quiet_s: float = 0.2, limit_s: float = 5.0):
+        """Let discovery match every publisher with its subscribers before the first cycle."""
+        started = last_change = time.monotonic()
+        matched = -1
+        while time.monotonic() - started < limit_s:
+            self.settle()
+            now_matched = sum(pub.get_subscription_count() for node in self.executor.get_nodes()
+                              for pub in node.publishers)
+            if now_matched != matched:
+                matched, last_change = now_matched, time.monotonic()
+            elif time.monotonic() - last_change >= quiet_s:
+                return
+            time.sleep(0.01)
+
+    def settle(self, limit: int = 100_000):
+        """
+        Run callbacks until a wait finds none ready (in-process delivery makes a message
+        ready as it is published).
+        """
+        handled = 0
+        for _ in range(limit):
+            try:
+                handler, _, _ = self.executor.wait_for_ready_callbacks(timeout_sec=0.0)
+            except TimeoutException:
+                # With a zero timeout rclpy raises at the end of every pass, also one that
+                # yielded work: only a pass that found nothing means the graph is quiet.
+                if not handled:
+                    return
+                handled = 0
+                continue
+            handler()
+            handled += 1
+            self.callbacks += 1
+            if handler.exception() is not None:
+                raise handler.exception()
+        raise RuntimeError(f'lockstep: the graph did not settle within {limit} callbacks')
+
+    def cycle(self):
+        """One control period: sense, tick, react, move."""
+        sim = self.sim
+        sim.publish_odometry()
+        self.settle()
+        if sim.scan_due:
+            sim.publish_scan()
+            self.settle()
+        sim.publish_clock()
+        self.settle()
+        sim.advance(self.period)
+
+    def shutdown(self):
+        self.executor.shutdown(timeout_sec=1.0)
+
+
+@contextlib.contextmanager
+def in_lockstep(nodes, context=None, control_hz: float = 20.0):
+    """A warmed-up :class:`Lockstep` of ``nodes`` for the block; destroys the nodes after."""
+    step = Lockstep(nodes, context=context, control_hz=control_hz)
+    try:
+        step.warm_up()
+        yield step
+    finally:
+        step.shutdown()
         for node in reversed(nodes):
             node.destroy_node()
 

@@ -30,12 +30,12 @@ def main(argv=None) -> int:
                         help='absolute noise floor of the log transform [nats] (default 0.05)')
     args = parser.parse_args(argv)
     from tqdm import tqdm
-    from remove_nav.core.changepoint import (baseline_from, calibrate, ChangepointConfig,
-                                             OnlineChangepointDetector)
+    from remove_nav.core.changepoint import ChangepointConfig, OnlineChangepointDetector
+    from remove_nav.core.changepoint_calibration import baseline_from, calibrate
     from remove_nav.core.policy import EnsemblePolicy
     from remove_nav.core.settings import ConfigError
     from remove_sim import HuskyWorld, load_scenario
-    from remove_sim.evaluation import drive_policy
+    from remove_nav.episode import drive_policy
     policy = EnsemblePolicy.load(args.model) if args.model else EnsemblePolicy.load_default()
     spec = load_scenario('train')
     episodes = []

@@ -4,7 +4,6 @@ ROS messages <-> numpy and plain Python. Imports ``*_msgs``, never ``rclpy.node`
 Frames follow REP-105 (``odom`` -> ``base_link``), axes and units REP-103, scans REP-117.
 """
 
-import json
 import math
 from typing import Any, Mapping, Optional
 
@@ -16,15 +15,14 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
 
+from remove_nav.core import protocol
+from remove_nav.core.transport import quaternion_to_yaw, seconds_to_stamp, yaw_to_quaternion
+
 
 # --- time ----------------------------------------------------------------------------------
 def to_stamp(seconds: float) -> Time:
     """Seconds (sim or wall) -> ``builtin_interfaces/Time``."""
-    seconds = max(0.0, float(seconds))
-    sec = int(math.floor(seconds))
-    nanosec = int(round((seconds - sec) * 1e9))
-    if nanosec >= 1_000_000_000:
-        sec, nanosec = sec + 1, nanosec - 1_000_000_000
+    sec, nanosec = seconds_to_stamp(seconds)
     return Time(sec=sec, nanosec=nanosec)
 
 
@@ -35,17 +33,6 @@ def to_seconds(stamp) -> float:
 
 def clock_msg(seconds: float) -> Clock:
     return Clock(clock=to_stamp(seconds))
-
-
-# --- orientation ---------------------------------------------------------------------------
-def yaw_to_quaternion(yaw: float):
-    """Planar heading [rad] -> ``(x, y, z, w)``."""
-    return 0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)
-
-
-def quaternion_to_yaw(q) -> float:
-    """Heading [rad] of a ``geometry_msgs/Quaternion`` (rotation about z)."""
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
 # --- LaserScan -----------------------------------------------------------------------------
@@ -105,7 +92,8 @@ def odometry_msg(x, y, yaw, v, omega, stamp_s, frame_id='odom',
 def odometry_pose(msg: Odometry):
     """``nav_msgs/Odometry`` -> ``((x, y, yaw), (v, omega))`` [m, rad, m/s, rad/s]."""
     p = msg.pose.pose
-    pose = (p.position.x, p.position.y, quaternion_to_yaw(p.orientation))
+    o = p.orientation
+    pose = (p.position.x, p.position.y, quaternion_to_yaw(o.x, o.y, o.z, o.w))
     return pose, (msg.twist.twist.linear.x, msg.twist.twist.angular.z)
 
 
@@ -123,6 +111,18 @@ def pose_stamped_msg(x, y, yaw, stamp_s, frame_id='odom') -> PoseStamped:
 def pose_stamped_xy(msg: PoseStamped):
     """``geometry_msgs/PoseStamped`` -> ``(x, y)`` [m] in its header's frame."""
     return msg.pose.position.x, msg.pose.position.y
+
+
+def goal_from_msg(msg: PoseStamped, odom_frame: str):
+    """``(x, y)`` of a goal, or a ValueError naming what is wrong with it (frame, NaN)."""
+    frame = msg.header.frame_id.lstrip('/')
+    if frame not in ('', odom_frame):
+        raise ValueError(f'goal_pose is in frame {frame!r} but must be in {odom_frame!r} '
+                         '(no TF lookup here): publish the goal in the odometry frame')
+    goal = pose_stamped_xy(msg)
+    if not all(math.isfinite(g) for g in goal):
+        raise ValueError(f'goal_pose is not finite: {goal}')
+    return goal
 
 
 # --- velocity commands ---------------------------------------------------------------------
@@ -195,23 +195,13 @@ def occupancy_grid_array(msg: OccupancyGrid) -> np.ndarray:
 # --- JSON on String topics -----------------------------------------------------------------
 def json_msg(payload: Mapping[str, Any]) -> String:
     """A ``std_msgs/String`` carrying ``payload`` as JSON (DESIGN.md section 4)."""
-    return String(data=json.dumps(payload, separators=(',', ':'), allow_nan=False))
+    return String(data=protocol.encode(payload))
 
 
 def parse_json_msg(msg: String, schema: Optional[str] = None) -> dict:
     """
-    Decode a JSON ``std_msgs/String``.
+    Decode a JSON ``std_msgs/String`` (see :func:`remove_nav.core.protocol.decode`).
 
-    :param schema: the required ``"schema"`` value, or None to accept any object.
-    :raises ValueError: with a reason a person can act on (not JSON, not an object, wrong
-        or missing schema).
+    :raises ValueError: with a reason a person can act on.
     """
-    try:
-        payload = json.loads(msg.data)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f'not JSON ({exc}): {msg.data[:80]!r}') from None
-    if not isinstance(payload, dict):
-        raise ValueError(f'expected a JSON object, got {type(payload).__name__}')
-    if schema is not None and payload.get('schema') != schema:
-        raise ValueError(f'expected schema {schema!r}, got {payload.get("schema")!r}')
-    return payload
+    return protocol.decode(msg.data, schema)

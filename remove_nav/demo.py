@@ -2,10 +2,10 @@
 ``remove-nav demo`` (what ``make demo`` runs): the whole RE-MOVE loop against a scenario.
 
 The simulator and the full ROS graph (cost map, policy, monitor, language feedback, and the
-scripted operator speaking in words) run in one process in sim time, in lockstep and as fast
-as the machine allows. Progress is shown while it runs (sim time, mode, distance to goal, help
-requests); a summary ends it; the run folder holds a rosbag2 of every topic, ``report.md`` and
-the plots.
+scripted operator speaking in words) run in one process in sim time, in deterministic lockstep
+(:class:`~remove_nav.bringup.Lockstep`) and as fast as the machine allows. Progress is shown
+while it runs (sim time, mode, distance to goal, help requests); a summary ends it; the run
+folder holds a rosbag2 of every topic, ``report.md`` and the plots.
 """
 
 import argparse
@@ -69,7 +69,7 @@ def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
     """
     import rclpy
     from rclpy.context import Context
-    from remove_nav.bringup import build_nodes, DEFAULT_PARAMS, ros_args, running, spinning
+    from remove_nav.bringup import build_nodes, DEFAULT_PARAMS, in_lockstep, ros_args
     from remove_nav.core.bags import REMOVE_TOPICS
     from remove_nav.record import BagRecorder
     from remove_sim import load_scenario
@@ -80,11 +80,11 @@ def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
     out.mkdir(parents=True, exist_ok=True)
     context = Context()
     rclpy.init(args=ros_args(DEFAULT_PARAMS), context=context)
-    console = None
     try:
         nodes = build_nodes(context=context, scenario=scenario, seed=seed,
                             operator='scripted' if operator == 'scripted' else 'none',
-                            lockstep=True, real_time_factor=0.0, gui=gui, llm=llm)
+                            driven=True, gui=gui, llm=llm)
+        sim = nodes[0]
         observer = _observer(context)
         nodes.append(observer)
         if operator == 'tty':
@@ -94,23 +94,22 @@ def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
             threading.Thread(target=read_lines, args=(console,), daemon=True).start()
         recorder_node = rclpy.create_node('demo_recorder', context=context)
         nodes.append(recorder_node)
-        # mcap: the recorder's callbacks run on the executor's threads, and sqlite3 objects are
-        # bound to the thread that made them.
         recorder = BagRecorder(recorder_node, out / 'bag', REMOVE_TOPICS, storage='mcap')
-        sim = nodes[0]
         started = time.monotonic()
         last_print = -1.0
-        with running(nodes, context=context, threads=4) as executor, spinning(executor):
+        with in_lockstep(nodes, context) as step:
             while not observer.finished and time.monotonic() - started < wall_limit_s:
-                time.sleep(0.05)
+                step.cycle()
+                if operator == 'tty' and observer.mode == 'WAITING_FOR_HELP':
+                    time.sleep(0.05)   # a person at the terminal: sim time at wall pace
                 s = observer.status
                 if s is not None and not quiet and s['time'] - last_print >= 2.0:
                     last_print = s['time']
                     print(f't={s["time"]:5.1f} s  {observer.mode:18s}  to goal '
                           f'{s["distance_to_goal"]:5.2f} m  help requests '
                           f'{len(observer.helps)}', flush=True)
+            step.settle()
             wall = time.monotonic() - started
-            time.sleep(0.3)   # let the last messages reach the bag
             recorder.close()
             world = sim.world
             summary = {
@@ -120,6 +119,7 @@ def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
                 'time limit' if world.timed_out else 'stopped',
                 'reached': bool(world.goal_reached and not world.collided),
                 'sim_time_s': round(world.time, 2), 'wall_time_s': round(wall, 1),
+                'real_time_factor': round(world.time / max(wall, 1e-9), 2),
                 'path_over_straight_line': round(
                     world.distance_travelled / world.scenario.straight_line_distance, 3),
                 'help_requests': len(observer.helps),
@@ -130,7 +130,8 @@ def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
             }
     finally:
         rclpy.try_shutdown(context=context)
-    from remove_nav.report import RunLog, write_report
+    from remove_nav.report import write_report
+    from remove_nav.runlog import RunLog
     log = RunLog.from_bag(out / 'bag')
     paths = write_report(log, out, scenario=load_scenario(scenario).sample(seed))
     summary['report'] = str(paths.get('report', out / 'report.md'))

@@ -284,8 +284,9 @@ def calibrate_detector(policy, observer, maps, settings: StudySettings):
     :return: ``(ChangepointConfig, episodes, met)``: ``met`` False when no threshold meets
         the target false-request rate (the strictest, 0.9999, is used then).
     """
-    from remove_nav.core.changepoint import baseline_from, calibrate, ChangepointConfig
-    from remove_sim.gridworld_episode import run_episodes
+    from remove_nav.core.changepoint import ChangepointConfig
+    from remove_nav.core.changepoint_calibration import baseline_from, calibrate
+    from remove_nav.gridworld_episode import run_episodes
     from remove_nav.core.settings import ConfigError
     episodes = run_episodes(maps, policy, observer, max_steps=settings.max_steps)
     signals = [e.epistemic for e in episodes if e.ticks]
@@ -343,7 +344,7 @@ def _auroc(far, near):
 def evaluate(space, model, policy, observer, changepoint, free, maps, translator,
              settings: StudySettings, cells, near, far) -> Trained:
     """Drive the obstacle maps with and without feedback and measure."""
-    from remove_sim.gridworld_episode import run_episodes
+    from remove_nav.gridworld_episode import run_episodes
     run = dict(max_steps=settings.max_steps, max_helps=settings.max_helps, seed=settings.seed)
     with_feedback = run_episodes(maps, policy, observer, changepoint, translator, **run)
     without = run_episodes(maps, policy, observer, changepoint, None, **run)

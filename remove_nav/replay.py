@@ -45,18 +45,17 @@ import yaml
 
 from remove_nav.core.bags import (BagError, latest_before, missing_topic_error, read_raw,
                                   undecodable_topics)
-from remove_nav.core.changepoint import ChangepointConfig, OnlineChangepointDetector
-from remove_nav.core.costmap import (CostmapBuilder, CostmapConfig, costmap_to_occupancy_values,
-                                     map_origin, obstacle_layer_from_occupancy, ScanError)
+from remove_nav.core.costmap import (CostmapBuilder, costmap_to_occupancy_values, map_origin,
+                                     ScanError)
+from remove_nav.core.executor import StepError
+from remove_nav.core.loop import HuskyEmbodiment, LoopConfig, RemoveLoop
+from remove_nav.core.monitor import HelpMonitor, MonitorConfig
 from remove_nav.core.paths import config_dir
-from remove_nav.core.safety import obstacle_in_path, ProgressWatch
 from remove_nav.core.settings import ConfigError
-from remove_nav.report import (CostmapSnapshot, EXECUTING_FEEDBACK, fill_poses, finish_path,
-                               GOAL_REACHED, HelpRequest, LOG_TOPICS, NAVIGATING,
-                               read_recording, Recording, RunLog, WAITING_FOR_HELP,
-                               write_report)
+from remove_nav.core.transport import obstacle_layer_as_sent
+from remove_nav.runlog import (CostmapSnapshot, fill_poses, finish_path, HelpRequest,
+                               LOG_TOPICS, read_recording, Recording, RunLog)
 
-HELP_SCHEMA = 'remove/help_request/v1'
 REPLAY_TOPICS = {'scan': 'scan', 'odom': 'odom', 'goal': 'goal_pose', 'state': 'remove/state',
                  'clock': '/clock'}
 """The input topics of a replay by role; :func:`replay_bag` takes overrides."""
@@ -67,41 +66,27 @@ class ReplaySettings:
     """
     The parameters of the live nodes a replay reproduces (``config/remove_nav.yaml``).
 
-    :param control_hz: the policy's control rate [Hz].
-    :param goal_tolerance: the goal is reached within this distance [m].
-    :param costmap_timeout_s: the policy acts on no cost map older than this [s].
-    :param odom_timeout_s: the policy acts on no odometry older than this [s].
+    :param loop: the ``policy`` node's loop settings (control rate, timeouts, emergency stop,
+        progress watch, chassis).
+    :param monitor: the ``uncertainty_monitor``'s settings (the calibrated detector).
     :param scan_odom_timeout_s: the cost map builder drops a scan whose latest odometry is
         this much older [s].
     :param laser_pose: ``(x, y, yaw)`` of the laser in ``base_link``, None for base_link.
-    :param estop_distance: the policy node stops and asks when an obstacle is this close
-        ahead of the chassis in the direction of travel [m]; 0 disables.
-    :param body_half_length, body_half_width: the chassis from ``base_link`` [m].
-    :param progress_timeout_s: the policy node asks when the goal got no
-        ``progress_distance`` [m] closer for this long [s]; 0 disables.
-    :param changepoint: the uncertainty monitor's detector settings (calibrated).
     """
 
-    control_hz: float = 20.0
-    goal_tolerance: float = 0.5
-    costmap_timeout_s: float = 0.5
-    odom_timeout_s: float = 0.5
+    loop: LoopConfig = LoopConfig()
+    monitor: MonitorConfig = MonitorConfig()
     scan_odom_timeout_s: float = 0.5
     laser_pose: Optional[Tuple[float, float, float]] = None
-    estop_distance: float = 0.3
-    body_half_length: float = 0.5
-    body_half_width: float = 0.34
-    progress_timeout_s: float = 15.0
-    progress_distance: float = 0.5
-    changepoint: ChangepointConfig = ChangepointConfig()
+
+    @property
+    def changepoint(self):
+        return self.monitor.changepoint
 
     @classmethod
     def from_params(cls, path=None) -> 'ReplaySettings':
         """
         The settings in a parameter file: ``config/remove_nav.yaml`` when ``path`` is None.
-
-        Its ``uncertainty_monitor`` block holds the detector calibrated for the shipped
-        policy (the same values as the node's defaults).
 
         :raises ConfigError: naming the file and the bad entry.
         """
@@ -110,53 +95,30 @@ class ReplaySettings:
             data = yaml.safe_load(path.read_text()) or {}
         except (OSError, yaml.YAMLError) as exc:
             raise ConfigError(f'cannot read the parameter file {path}: {exc}') from None
+        if not isinstance(data, dict):
+            raise ConfigError(f'{path}: expected node blocks, got {type(data).__name__}')
 
-        def block(node):
+        def block(node, settings_class):
             # Keys are a node name or a pattern that matches it in any namespace (/**/policy).
             key = next((k for k in data if str(k).rstrip('/').split('/')[-1] == node), node)
             params = (data.get(key) or {}).get('ros__parameters') or {}
             if not isinstance(params, dict):
                 raise ConfigError(f'{path}: {node}.ros__parameters must be a mapping')
-            return params
+            if settings_class is None:
+                return params
+            names = {f.name for f in dataclasses.fields(settings_class)}
+            return settings_class.from_mapping({k: v for k, v in params.items() if k in names},
+                                               f'{path}: {node}')
 
-        policy, monitor, builder = (block('policy'), block('uncertainty_monitor'),
-                                    block('costmap_builder'))
+        builder = block('costmap_builder', None)
         laser = tuple(float(builder.get(k, 0.0)) for k in ('laser_x', 'laser_y', 'laser_yaw'))
-        defaults = cls()
-
-        def number(name):
-            return float(policy.get(name, getattr(defaults, name)))
         try:
-            return cls(
-                **{name: number(name) for name in (
-                    'control_hz', 'goal_tolerance', 'costmap_timeout_s', 'odom_timeout_s',
-                    'estop_distance', 'body_half_length', 'body_half_width',
-                    'progress_timeout_s', 'progress_distance')},
-                scan_odom_timeout_s=float(builder.get('odom_timeout_s',
-                                                      defaults.scan_odom_timeout_s)),
-                laser_pose=None if laser == (0.0, 0.0, 0.0) else laser,
-                changepoint=ChangepointConfig.from_mapping(
-                    monitor.get('changepoint', {}), f'{path}: uncertainty_monitor.changepoint'))
+            return cls(loop=block('policy', LoopConfig),
+                       monitor=block('uncertainty_monitor', MonitorConfig),
+                       scan_odom_timeout_s=float(builder.get('odom_timeout_s', 0.5)),
+                       laser_pose=None if laser == (0.0, 0.0, 0.0) else laser)
         except (TypeError, ValueError) as exc:
             raise ConfigError(f'{path}: {exc}') from None
-
-
-def help_payload(result, epistemic: float, stamp: float, pose) -> dict:
-    """The ``remove/help_request/v1`` payload the monitor would have sent for ``result``."""
-    def finite(value):
-        return float(value) if value is not None and math.isfinite(value) else None
-
-    before, after, ratio = finite(result.mean_before), finite(result.mean_after), \
-        finite(result.ratio)
-    rise = (f'my uncertainty jumped {ratio:.0f}-fold (from {before:.3g} to {after:.3g} nats)'
-            if None not in (before, after, ratio) else 'my uncertainty jumped')
-    return {'schema': HELP_SCHEMA, 'stamp': stamp, 'reason': 'uncertainty rose',
-            'epistemic': finite(epistemic),
-            'changepoint_probability': finite(result.changepoint_probability),
-            'mean_before': before, 'mean_after': after, 'ratio': ratio,
-            'changepoint_index': result.changepoint_index,
-            'pose': {'x': pose[0], 'y': pose[1], 'yaw': pose[2]},
-            'message': f'I am not sure how to go on: {rise}, so I would stop and ask.'}
 
 
 class _Progress:
@@ -222,32 +184,43 @@ def replay_bag(path, goal=None, topics: Optional[Dict[str, str]] = None, policy=
 
 
 class _Replay:
-    """One offline pass over a :class:`~remove_nav.report.Recording`."""
+    """
+    One offline pass over a :class:`~remove_nav.runlog.Recording`: the bag's inputs drive
+    the same loop and monitor as live, on the policy's control ticks.
+    """
 
     def __init__(self, rec: Recording, policy, settings: ReplaySettings, goal):
-        self.rec, self.policy, self.settings = rec, policy, settings
-        self.costmap = CostmapConfig.from_mapping(policy.manifest.get('costmap', {}),
-                                                  'policy manifest costmap')
+        self.rec, self.settings = rec, settings
+        self.loop = RemoveLoop(HuskyEmbodiment(policy, settings.loop), settings.loop)
+        self.monitor = HelpMonitor(settings.monitor)
+        self.costmap = self.loop.body.costmap
         self.builder = CostmapBuilder(self.costmap)
-        self.detector = OnlineChangepointDetector(settings.changepoint)
         clock = rec.clock
-        events = [(r, 0, (clock(r), v)) for r, _, v in rec.odom]
-        events += [(r, 2, v) for r, _, v in rec.goals] + [(r, 3, v) for r, _, v in rec.states]
+
+        # When each message was in the live nodes' hands: in sim time no earlier than its own
+        # stamp (the lockstep publishes a period's inputs before its clock), else on receipt.
+        def ready(receive, stamp=None):
+            t = clock(receive)
+            return max(t, stamp) if clock.sim and stamp is not None else t
+        inputs = [(ready(r, own), 0, v) for r, own, v in rec.odom]
+        inputs += [(ready(r), 2, v) for r, _, v in rec.goals]
         odom_receipts = [r for r, _, _ in rec.odom]
         self.delayed_scans = 0
-        for receive, _, arrays in rec.scans:
+        for receive, own, arrays in rec.scans:
             i = latest_before(odom_receipts, receive)
-            odom = (clock(rec.odom[i][0]), rec.odom[i][2]) if i >= 0 else None
+            odom = (ready(*rec.odom[i][:2]), rec.odom[i][2]) if i >= 0 else None
             # A recorded run holds the cost map its policy got from this scan: the obstacle
             # layer becomes available when that did, with the live pipeline's latency.
-            ready = rec.costmap_receipts.get(round(arrays['stamp'], 6), receive)
-            self.delayed_scans += ready > receive
-            events.append((max(ready, receive), 1, (clock(receive), arrays, odom)))
-        events.sort(key=lambda e: (e[0], e[1]))
-        self.events = [(clock(r), kind, value) for r, kind, value in events]
-        self.use_state = bool(rec.states)
-        self.progress = ProgressWatch(settings.progress_timeout_s, settings.progress_distance)
-        self._blocked = False
+            receipt = rec.costmap_receipts.get(round(arrays['stamp'], 6), receive)
+            self.delayed_scans += receipt > receive
+            inputs.append((ready(max(receipt, receive), own), 1,
+                           (ready(receive, own), arrays, odom)))
+        inputs.sort(key=lambda e: (e[0], e[1]))
+        self.inputs = inputs
+        self.answers = sorted((ready(r), p) for r, _, p in rec.sequences)
+        # Not a RE-MOVE run (driven by hand, another planner): nobody answered, so every
+        # request is taken as answered at once.
+        self.answer_at_once = not (rec.states or rec.sequences)
         if goal is not None:
             self.fixed_goal = (float(goal[0]), float(goal[1]))
             self.goal_words = f'({goal[0]:.2f}, {goal[1]:.2f}) from --goal'
@@ -259,146 +232,124 @@ class _Replay:
             self.fixed_goal = (float(x), float(y))
             self.goal_words = (f'({x:.2f}, {y:.2f}), the last odometry pose of the bag (no '
                                f'{rec.topics["goal"]}; set one with --goal X Y)')
-        first = max(clock(rec.scans[0][0]), clock(rec.odom[0][0]))
-        last = self.events[-1][0]
-        self.period = 1.0 / settings.control_hz
+        period = 1.0 / settings.loop.control_hz
+        first = max(inputs[0][0], next(t for t, kind, _ in inputs if kind == 1))
+        last = inputs[-1][0]
         if clock.sim:
-            # The policy's timer fires on whole periods of sim time.
-            first = math.ceil(first / self.period - 1e-6) * self.period
-        self.tick_times = first + self.period * np.arange(
-            max(int(math.floor((last - first) / self.period)), 0) + 1)
+            # The policy's timer fires on whole periods of sim time, the first one period
+            # after it started.
+            first = max(math.ceil(first / period - 1e-6), 1) * period
+        self.tick_times = first + period * np.arange(
+            max(int(math.floor((last - first) / period + 1e-6)), 0) + 1)
         self.ticks = len(self.tick_times)
         self.log = RunLog(source=rec.source, clock=rec.clock.description, kind='replay',
                           topics=dict(rec.topics), skipped_topics=dict(rec.skipped))
 
     def run(self, progress):
-        rec, settings, cfg = self.rec, self.settings, self.costmap
-        policy, builder, detector = self.policy, self.builder, self.detector
-        samples, changepoints = [], []
-        own_modes = []
-        odom = odom_t = scan = None
-        goal = self.fixed_goal
-        if goal is None:
-            goal = rec.goals[0][2]
-        obstacle = obstacle_t = None
-        mode, own_mode = None, None
+        loop, monitor = self.loop, self.monitor
+        samples, changepoints, modes = [], [], []
         rejected: Dict[str, int] = {}
-        stale = 0
-        i = 0
+        holds: Dict[str, int] = {}
+        odom = odom_t = obstacle = obstacle_t = None
+        goal = self.fixed_goal
+        i = j = 0
+
+        def changed(transition):
+            if transition is not None:
+                modes.append((transition.t, str(transition.mode), transition.reason))
+                monitor.observe_mode(transition.mode)
+
+        if goal is not None:
+            changed(loop.set_goal(goal, float(self.tick_times[0])))
         for k, tick in enumerate(self.tick_times):
-            while i < len(self.events) and self.events[i][0] <= tick + 1e-9:
-                t, kind, value = self.events[i]
+            tick = float(tick)
+            while j < len(self.answers) and self.answers[j][0] < tick - 1e-6:
+                changed(self._deliver(self.answers[j][1], self.answers[j][0]))
+                j += 1
+            scan = None
+            while i < len(self.inputs) and self.inputs[i][0] <= tick + 1e-6:
+                t, kind, value = self.inputs[i]
                 i += 1
                 if kind == 0:
-                    odom_t, odom = value
+                    odom_t, odom = t, value
                 elif kind == 1:
                     scan = value
-                elif kind == 2 and self.fixed_goal is None:
+                elif self.fixed_goal is None:
                     goal = value
-                elif kind == 3:
-                    mode = self._on_state(mode, value[0])
-            if scan is not None:
-                scan_t, arrays, scan_odom = scan
-                scan = None
-                scan_pose = None if scan_odom is None else scan_odom[1]
-                if scan_odom is None or abs(scan_t - scan_odom[0]) > settings.scan_odom_timeout_s:
-                    why = f'no odometry within {settings.scan_odom_timeout_s:g} s of the scan'
-                    rejected[why] = rejected.get(why, 0) + 1
-                else:
-                    try:
-                        grid = builder.update(
-                            arrays['ranges'], arrays['angle_min'], arrays['angle_increment'],
-                            arrays['range_min'], arrays['range_max'], robot_pose=scan_pose,
-                            goal=goal, laser_pose=settings.laser_pose)
-                        obstacle = obstacle_layer_from_occupancy(
-                            costmap_to_occupancy_values(grid, cfg), cfg)
-                        obstacle_t = scan_t
-                    except ScanError as exc:
-                        rejected[str(exc)] = rejected.get(str(exc), 0) + 1
-            progress(k + 1, float(tick), len(self.log.help_requests))
-            if odom is None or obstacle is None:
-                continue
-            if tick - odom_t > settings.odom_timeout_s or \
-                    tick - obstacle_t > settings.costmap_timeout_s:
-                stale += 1
-                continue
-            distance = math.hypot(goal[0] - odom[0], goal[1] - odom[1])
-            if not self.use_state:
-                new_mode = GOAL_REACHED if distance <= settings.goal_tolerance else NAVIGATING
-                if new_mode != own_mode:
-                    if new_mode == NAVIGATING:
-                        detector.reset(hold_off=False)
-                    self.progress.restart()
-                    own_modes.append((float(tick), new_mode, 'within the goal tolerance'
-                                      if new_mode == GOAL_REACHED else 'replaying'))
-                    own_mode = new_mode
-            try:
-                grid = builder.compose(obstacle, odom, goal)
-            except ScanError as exc:
-                rejected[str(exc)] = rejected.get(str(exc), 0) + 1
-                continue
-            out = policy.act(policy.featurize(grid, distance))
-            samples.append((float(tick), out.epistemic, out.aleatoric, out.total))
-            # Like the live monitor, which listens until it has heard a state.
-            feeding = mode in (None, NAVIGATING) if self.use_state else own_mode == NAVIGATING
-            if not feeding:
-                self.progress.restart()
-                continue
-            pose = tuple(float(v) for v in odom)
-            request = self._stalled(float(tick), distance, pose, out.epistemic)
-            if request is None:
-                result = detector.update(out.epistemic)
-                if not result.rejected:
-                    changepoints.append((float(tick), result.changepoint_probability))
-                    if result.help:
-                        request = help_payload(result, out.epistemic, float(tick), pose)
-            action = policy.action_set[out.action]
-            blocked = obstacle_in_path(obstacle, cfg, action.v, settings.estop_distance,
-                                       settings.body_half_length, settings.body_half_width)
-            if request is None and blocked and not self._blocked:
-                request = self._policy_help(
-                    float(tick), pose, 'emergency stop',
-                    f'I stopped: something is within {settings.estop_distance:g} m '
-                    f'{"ahead" if action.v > 0 else "behind"}. Tell me how to get past it.',
-                    out.epistemic)
-            # The live robot stops on the stop and latches; one request per obstacle here.
-            self._blocked = blocked
+                    changed(loop.set_goal(goal, t))
+            if scan is not None and goal is not None:
+                layer = self._sense(scan, goal, rejected)
+                if layer is not None:
+                    obstacle, obstacle_t = layer, scan[0]
+            progress(k + 1, tick, len(self.log.help_requests))
+            result = loop.step(tick, odom, odom_t, obstacle, obstacle_t)
+            for transition in result.transitions:
+                changed(transition)
+            if result.hold is not None:
+                holds[result.hold[0]] = holds.get(result.hold[0], 0) + 1
+            if result.decision is not None:
+                d = result.decision
+                samples.append((tick, d.epistemic, d.aleatoric, d.total))
+            request = result.help
+            if result.policy_output is not None:
+                update = monitor.update(result.policy_output.epistemic, tick, odom)
+                if update is not None and not update.result.rejected:
+                    changepoints.append((tick, update.result.changepoint_probability))
+                if update is not None and update.request is not None:
+                    transition = loop.on_help_request(update.request, tick)
+                    changed(transition)
+                    request = update.request if transition is not None else request
             if request is not None:
-                values = costmap_to_occupancy_values(grid, cfg).reshape(
-                    cfg.size_cells, cfg.size_cells).astype(np.float32)
-                snapshot = CostmapSnapshot(float(tick), values, cfg.resolution,
-                                           map_origin(cfg), pose)
-                self.log.help_requests.append(HelpRequest(float(tick), pose, request, snapshot))
-                # Without the recorded run's state the robot is taken to move on at once.
-                detector.reset(hold_off=True)
-                self.progress.restart()
-        self._finish(samples, changepoints, own_modes, rejected, stale, goal)
+                self._record(request, tick, odom, obstacle, goal)
+                if self.answer_at_once:
+                    changed(loop.resume(tick, 'taken as answered at once (no operator in the '
+                                              'bag)'))
+        self._finish(samples, changepoints, modes, rejected, holds, goal)
 
-    def _stalled(self, now, distance, pose, epistemic) -> Optional[dict]:
-        """The policy node's progress watchdog: a request when the goal gets no closer."""
-        if not self.progress.stalled(distance, now):
+    def _deliver(self, payload, t):
+        """A recorded action sequence, as the policy node takes it."""
+        command = payload.get('command', 'execute')
+        if command in ('cancel', 'stop'):
+            return self.loop.cancel(t)
+        if command == 'resume':
+            return self.loop.resume(t)
+        try:
+            return self.loop.on_sequence(payload.get('steps', []), t,
+                                         payload.get('instruction', ''))
+        except StepError:
             return None
-        return self._policy_help(now, pose, 'no progress',
-                                 f'I have not got closer to the goal in '
-                                 f'{self.settings.progress_timeout_s:g} s. Tell me which way '
-                                 'to go.', epistemic)
 
-    @staticmethod
-    def _policy_help(now, pose, reason, message, epistemic) -> dict:
-        """A help request of the policy node's own (emergency stop, no progress)."""
-        return {'schema': HELP_SCHEMA, 'stamp': now, 'reason': reason, 'origin': 'policy',
-                'epistemic': float(epistemic),
-                'pose': {'x': pose[0], 'y': pose[1], 'yaw': pose[2]}, 'message': message}
+    def _sense(self, scan, goal, rejected):
+        """The cost map builder on one scan -> the obstacle layer the policy receives."""
+        settings = self.settings
+        scan_t, arrays, scan_odom = scan
+        if scan_odom is None or abs(scan_t - scan_odom[0]) > settings.scan_odom_timeout_s:
+            why = f'no odometry within {settings.scan_odom_timeout_s:g} s of the scan'
+            rejected[why] = rejected.get(why, 0) + 1
+            return None
+        try:
+            grid = self.builder.update(
+                arrays['ranges'], arrays['angle_min'], arrays['angle_increment'],
+                arrays['range_min'], arrays['range_max'], robot_pose=scan_odom[1], goal=goal,
+                laser_pose=settings.laser_pose)
+        except ScanError as exc:
+            rejected[str(exc)] = rejected.get(str(exc), 0) + 1
+            return None
+        return obstacle_layer_as_sent(grid, self.costmap)
 
-    def _on_state(self, previous, mode):
-        # The policy node restarts its progress watch on every change of state.
-        self.progress.restart()
-        # The live monitor: a fresh start on NAVIGATING, with the hold-off after help.
-        if mode == NAVIGATING and previous != NAVIGATING:
-            self.detector.reset(hold_off=previous in (WAITING_FOR_HELP, EXECUTING_FEEDBACK))
-        return mode
+    def _record(self, request, tick, pose, obstacle, goal):
+        cfg = self.costmap
+        snapshot = None
+        try:
+            grid = self.builder.compose(obstacle, pose, goal)
+            values = costmap_to_occupancy_values(grid, cfg).reshape(
+                cfg.size_cells, cfg.size_cells).astype(np.float32)
+            snapshot = CostmapSnapshot(tick, values, cfg.resolution, map_origin(cfg), pose)
+        except ScanError:
+            pass
+        self.log.help_requests.append(HelpRequest(tick, tuple(pose), request, snapshot))
 
-    def _finish(self, samples, changepoints, own_modes, rejected, stale, goal):
+    def _finish(self, samples, changepoints, modes, rejected, holds, goal):
         rec, log = self.rec, self.log
         fill_poses(log, [(r, rec.clock(r), p) for r, _, p in rec.odom])
         if samples:
@@ -407,33 +358,35 @@ class _Replay:
         if changepoints:
             log.changepoint_t, log.changepoint_probability = \
                 np.array(changepoints, dtype=np.float64).T.copy()
-        log.mode_changes = ([(rec.clock(r), m, why) for r, _, (m, why) in rec.states]
-                            if self.use_state else own_modes)
+        log.mode_changes = modes
         recorded = rec.to_log()
         log.recorded_help_requests = recorded.help_requests
         log.instructions, log.action_sequences = recorded.instructions, recorded.action_sequences
         log.feedback = recorded.feedback
         log.scenario = recorded.scenario
         log.outcome, log.outcome_detail = recorded.outcome, recorded.outcome_detail
-        log.goal = (float(goal[0]), float(goal[1]))
-        log.goal_tolerance = self.settings.goal_tolerance
+        if goal is not None:
+            log.goal = (float(goal[0]), float(goal[1]))
+        log.goal_tolerance = self.settings.loop.goal_tolerance
         log.scan_points = recorded.scan_points
         log.end_t = float(self.tick_times[-1])
         finish_path(log)
         log.notes.append(f'clock: {rec.clock.description}; {self.ticks} control ticks at '
-                         f'{self.settings.control_hz:g} Hz')
+                         f'{self.settings.loop.control_hz:g} Hz')
         log.notes.append(f'inputs: scan from {rec.topics["scan"]}, odometry from '
                          f'{rec.topics["odom"]}; goal {self.goal_words}')
         if self.delayed_scans:
             log.notes.append(f'{self.delayed_scans} scan(s) used when the recorded run\'s '
                              f'cost map of them arrived ({rec.topics["costmap"]}), as live')
-        log.notes.append('detector fed while the recorded mode was NAVIGATING (remove/state)'
-                         if self.use_state else
-                         'no remove/state in the bag: the detector was reset with hold-off '
-                         'after each request, as if the robot had been helped at once')
+        log.notes.append(
+            'no operator in the bag (no remove/state, no remove/action_sequence): each request '
+            'was taken as answered at once, and the policy drove on' if self.answer_at_once
+            else f'the recorded operator\'s {len(self.answers)} action sequence(s) reached the '
+                 'loop when they reached the live policy (remove/action_sequence)')
+        stale = sum(holds.values())
         if stale:
-            log.notes.append(f'{stale} tick(s) without fresh odometry or scan (no action, as '
-                             'live)')
+            log.notes.append(f'{stale} tick(s) without fresh odometry or cost map (zero '
+                             'velocity, as live)')
         for why, count in sorted(rejected.items()):
             log.notes.append(f'{count} scan(s) not used: {why}')
         log.notes += [n for n in recorded.notes if n.startswith('skipped')]
@@ -619,6 +572,7 @@ def _replay(args, topics) -> int:
         print(f'  {note}')
     out = pathlib.Path(args.out) if args.out else pathlib.Path(
         f'replay_{(bag.stem if bag.is_file() else bag.name) or "bag"}')
+    from remove_nav.report import write_report
     paths = write_report(log, out, args.scenario, settings.changepoint.threshold,
                          settings.changepoint.baseline)
     if times:

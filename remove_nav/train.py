@@ -24,7 +24,7 @@ def calibrate(policy, costmap: CostmapConfig, seeds=(0, 1), free_episodes=10):
     Epistemic uncertainty on held-out obstacle-free views vs views with a novel solid
     obstacle within ``NEAR_M`` of the robot (from the obstacle scenarios).
     """
-    from remove_nav.core.policy import calibration_summary
+    from remove_nav.core.training import calibration_summary
     from remove_sim.evaluation import free_views, obstacle_views
     free = free_views(free_episodes, costmap=costmap, action_set=policy.action_set)
     views = obstacle_views(seeds=seeds, costmap=costmap)
@@ -39,7 +39,7 @@ def calibrate(policy, costmap: CostmapConfig, seeds=(0, 1), free_episodes=10):
 def evaluate(policy, episodes: int) -> dict:
     """The policy alone in seeded obstacle-free worlds, random goals up to 20 m away."""
     from tqdm import tqdm
-    from remove_sim.evaluation import drive_policy
+    from remove_nav.episode import drive_policy
     from remove_sim import HuskyWorld, load_scenario
     spec = load_scenario('train')
     results = []
@@ -94,7 +94,7 @@ def main(argv=None) -> int:
     except (DemonstrationError, ConfigError, KeyError) as exc:
         print(f'remove-nav train: {exc}', file=sys.stderr)
         return 2
-    from remove_nav.core.policy import EnsemblePolicy
+    from remove_nav.core.training import train_policy
     import torch
     # One thread: the same seed gives the same weights on any machine (the order of float
     # reductions depends on the thread count), and small matrices gain nothing from more.
@@ -109,7 +109,7 @@ def main(argv=None) -> int:
         'costmap': costmap.to_mapping(),
         'command': 'remove-nav train ' + ' '.join(shlex.quote(a) for a in (argv or sys.argv[1:])),
     }
-    policy, report = EnsemblePolicy.train(
+    policy, report = train_policy(
         demos.costmaps.astype(np.float32), demos.goal_distances, demos.actions, action_set,
         config, episode_ids=demos.episode_ids, progress=True, manifest=manifest)
     summary = report.to_mapping()

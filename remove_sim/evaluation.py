@@ -1,13 +1,13 @@
 """
-Measuring a policy in the simulator: driving episodes and the novelty calibration sets.
+What the simulated world knows that the robot does not: distances to its obstacles, and the
+views of the novelty calibration sets (the expert driving up to each obstacle).
 
-The same in-process loop the benchmarks use: scan -> cost map -> features -> ensemble ->
-discrete action -> world, at the control rate, no ROS.
+Driving the policy itself is the application's: :mod:`remove_nav.episode`.
 """
 
 import dataclasses
 import math
-from typing import List, Optional, Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -20,71 +20,10 @@ from remove_sim.world import HuskyWorld
 OBSTACLE_SCENARIOS = ('scenario1', 'scenario2', 'scenario3', 'tree', 'boat')
 
 
-@dataclasses.dataclass
-class Episode:
-    """What one policy-driven episode did."""
-
-    scenario: str
-    seed: int
-    reached: bool
-    collided: bool
-    time: float
-    path_length: float
-    straight_line: float
-    epistemic: np.ndarray          # (T,) [nats], per control step
-    nearest_obstacle: np.ndarray   # (T,) [m] from base_link to the nearest obstacle outline
-    poses: np.ndarray              # (T, 3)
-    actions: List[str] = dataclasses.field(default_factory=list)
-
-
 def nearest_obstacle(world: HuskyWorld, x: float, y: float, solid_only=False) -> float:
     """Distance [m] from ``(x, y)`` to the nearest obstacle outline of the world (inf: none)."""
     return min((o.distance_to(x, y) for o in world.scenario.obstacles
                 if o.solid or not solid_only), default=math.inf)
-
-
-def drive_policy(world: HuskyWorld, policy, costmap: Optional[CostmapConfig] = None,
-                 control_hz: float = 20.0) -> Episode:
-    """
-    Let the ensemble drive until goal, collision or the scenario's time limit.
-
-    :param policy: an :class:`~remove_nav.core.policy.EnsemblePolicy`.
-    """
-    builder = CostmapBuilder(costmap or CostmapConfig())
-    dt = 1.0 / control_hz
-    goal = world.goal
-    epistemic, nearest, poses, actions = [], [], [], []
-    while not (world.goal_reached or world.collided or world.timed_out):
-        scan = world.scan()
-        pose = world.pose()
-        grid = builder.update(scan.ranges, scan.angle_min, scan.angle_increment,
-                              scan.range_min, scan.range_max, robot_pose=pose, goal=goal)
-        out = policy.act(policy.featurize(grid, math.hypot(goal[0] - pose[0],
-                                                           goal[1] - pose[1])))
-        epistemic.append(out.epistemic)
-        nearest.append(nearest_obstacle(world, pose[0], pose[1]))
-        poses.append(pose)
-        actions.append(out.action)
-        action = policy.action_set[out.action]
-        world.step(action.v, action.omega, dt)
-    sc = world.scenario
-    return Episode(sc.name, -1, world.goal_reached and not world.collided, world.collided,
-                   world.time, world.distance_travelled, sc.straight_line_distance,
-                   np.array(epistemic), np.array(nearest), np.array(poses).reshape(-1, 3),
-                   actions)
-
-
-def free_driving_success(policy, episodes: int = 20, seed: int = 1000,
-                         scenario: str = 'train') -> List[Episode]:
-    """Seeded policy episodes in the obstacle-free training world (random goals <= 20 m)."""
-    spec = load_scenario(scenario)
-    results = []
-    for i in range(episodes):
-        with HuskyWorld(spec, seed=seed + i) as world:
-            episode = drive_policy(world, policy)
-            episode.seed = seed + i
-            results.append(episode)
-    return results
 
 
 @dataclasses.dataclass

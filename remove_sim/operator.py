@@ -32,6 +32,40 @@ def _round(value, step):
     return step * round(value / step)
 
 
+class ReplySchedule:
+    """
+    When the simulated person answers: ``delay_s`` after hearing a request, each request once.
+
+    The policy re-publishes a request while it waits, with the original stamp: each stamp is
+    answered once (and a copy of one never heard, when the person started late, too). The
+    scripted operator node and the in-process runner both keep time with this.
+
+    :param delay_s: the time it takes to answer [s].
+    """
+
+    def __init__(self, delay_s: float):
+        self.delay_s = float(delay_s)
+        self._heard = set()
+        self._due: Optional[float] = None
+
+    def hear(self, request: dict, t: float) -> bool:
+        """A help request heard at ``t`` [s]; False when it was heard before."""
+        key = request.get('stamp')
+        if key in self._heard:
+            return False
+        self._heard.add(key)
+        self._due = t + self.delay_s
+        return True
+
+    def due(self, t: float) -> bool:
+        """True once, at the first ``t`` [s] when the answer is due."""
+        # Times come from stamps of whole nanoseconds: compare with a margin.
+        if self._due is None or t + 1e-6 < self._due:
+            return False
+        self._due = None
+        return True
+
+
 @dataclasses.dataclass
 class Answer:
     """What the operator says and why (for reports and tests)."""

@@ -20,14 +20,13 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
 
 from remove_nav import conversions
+from remove_nav.core.protocol import HELP_REQUEST_SCHEMA, SIM_STATUS_SCHEMA, Topic
 from remove_nav.core.settings import ConfigError, setting, Settings
 from remove_nav.nodes import run_node
 from remove_nav.params import declare_settings
-from remove_sim.operator import ScriptedOperator
+from remove_sim.operator import ReplySchedule, ScriptedOperator
 from remove_sim.scenario import load_scenario
 from remove_sim.world import HuskyConfig, HuskyWorld
-
-STATUS_SCHEMA = 'remove/sim/status/v1'
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,7 +72,12 @@ class SimNodeConfig(Settings):
 class HuskySimNode(Node):
     """The simulated Husky: physics and LiDAR in, ROS topics out."""
 
-    def __init__(self, **kwargs):
+    def __init__(self, driven: bool = False, **kwargs):
+        """
+        :param driven: no loop of its own: a lockstep driver in the same process calls
+            :meth:`publish_odometry`, :meth:`publish_scan`, :meth:`publish_clock` and
+            :meth:`advance` (:func:`remove_nav.bringup.lockstep`).
+        """
         super().__init__('husky_sim', **kwargs)
         self.config = declare_settings(self, SimNodeConfig)
         cfg = self.config
@@ -95,7 +99,7 @@ class HuskySimNode(Node):
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', 10)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.goal_pub = self.create_publisher(PoseStamped, 'goal_pose', latched)
-        self.status_pub = self.create_publisher(String, 'remove/sim/status', 10)
+        self.status_pub = self.create_publisher(String, Topic.SIM_STATUS, 10)
         self.create_subscription(conversions.velocity_type(cfg.cmd_vel_stamped), 'cmd_vel',
                                  self._on_cmd_vel, 10)
         self.goal_pub.publish(conversions.pose_stamped_msg(
@@ -110,9 +114,11 @@ class HuskySimNode(Node):
             # Polling for the controller's answer: often enough, without starving the
             # other nodes of the process of the interpreter.
             period = 1e-3
-        # The sim drives sim time, so its own loop runs on the steady wall clock.
-        self.create_timer(period, self._on_tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self._publish_sensors(scan=True)
+        if not driven:
+            # The sim drives sim time, so its own loop runs on the steady wall clock.
+            self.create_timer(period, self._on_tick,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self._publish_sensors(scan=True)
         self.get_logger().info(
             f'scenario {scenario.name!r} (seed {cfg.seed}): start ({scenario.start.x:.2f}, '
             f'{scenario.start.y:.2f}), goal ({scenario.goal.x:.2f}, {scenario.goal.y:.2f}), '
@@ -164,32 +170,57 @@ class HuskySimNode(Node):
     def _advance(self):
         v, omega = self._command()
         self.world.step(v, omega, self._tick)
-        scan_due = self.world.time + 1e-9 >= self._next_scan
-        self._publish_sensors(scan=scan_due)
+        self._publish_sensors(scan=self.scan_due)
+        self._after_step()
+
+    def _after_step(self):
         if self.world.time + 1e-9 >= self._next_status:
             self._next_status += 1.0 / self.config.status_rate_hz
             self.status_pub.publish(conversions.json_msg(self.status()))
         self._report_events()
 
     def _publish_sensors(self, scan: bool):
-        world, cfg, t = self.world, self.config, self.world.time
-        self.clock_pub.publish(conversions.clock_msg(t))
+        self.publish_clock()
+        self.publish_odometry()
+        if scan:
+            self.publish_scan()
+
+    def publish_clock(self):
+        self.clock_pub.publish(conversions.clock_msg(self.world.time))
+
+    def publish_odometry(self):
+        world, cfg = self.world, self.config
         x, y, yaw = world.pose()
         v, omega = world.velocity()
         self.odom_pub.publish(conversions.odometry_msg(
-            x, y, yaw, v, omega, t, cfg.odom_frame, cfg.base_frame))
-        if scan:
-            self._next_scan += self._scan_period
-            s = world.scan()
-            self.scan_pub.publish(conversions.laser_scan_msg(
-                s.ranges, s.angle_min, s.angle_increment, s.range_min, s.range_max, t,
-                cfg.base_frame, self._scan_period))
+            x, y, yaw, v, omega, world.time, cfg.odom_frame, cfg.base_frame))
+
+    @property
+    def scan_due(self) -> bool:
+        return self.world.time + 1e-9 >= self._next_scan
+
+    def publish_scan(self):
+        world, cfg = self.world, self.config
+        self._next_scan += self._scan_period
+        s = world.scan()
+        self.scan_pub.publish(conversions.laser_scan_msg(
+            s.ranges, s.angle_min, s.angle_increment, s.range_min, s.range_max, world.time,
+            cfg.base_frame, self._scan_period))
+
+    def advance(self, period: float):
+        """
+        Driven lockstep: move the world one control period under the latest command, as the
+        in-process runner does (one :meth:`~remove_sim.world.HuskyWorld.step` per period).
+        """
+        v, omega = self._command()
+        self.world.step(v, omega, period)
+        self._after_step()
 
     def status(self) -> dict:
         """The ``remove/sim/status/v1`` payload."""
         w = self.world
         x, y, yaw = w.pose()
-        return {'schema': STATUS_SCHEMA, 'scenario': w.scenario.name, 'time': round(w.time, 4),
+        return {'schema': SIM_STATUS_SCHEMA, 'scenario': w.scenario.name, 'time': round(w.time, 4),
                 'pose': {'x': x, 'y': y, 'yaw': yaw},
                 'goal': {'x': w.scenario.goal.x, 'y': w.scenario.goal.y},
                 'distance_to_goal': w.distance_to_goal,
@@ -239,11 +270,10 @@ class ScriptedOperatorNode(Node):
         self.operator = ScriptedOperator(scenario.obstacles, (scenario.goal.x, scenario.goal.y),
                                          seed=self.config.seed)
         self.answers = []
+        self.schedule = ReplySchedule(self.config.reply_delay_s)
         self._pose = None
-        self._due = None
-        self._heard = set()
-        self.pub = self.create_publisher(String, 'remove/instruction', 10)
-        self.create_subscription(String, 'remove/help_request', self._on_help, 10)
+        self.pub = self.create_publisher(String, Topic.INSTRUCTION, 10)
+        self.create_subscription(String, Topic.HELP_REQUEST, self._on_help, 10)
         self.create_subscription(Odometry, 'odom', self._on_odom, 10)
         self.create_timer(0.05, self._on_timer)
 
@@ -252,24 +282,16 @@ class ScriptedOperatorNode(Node):
 
     def _on_help(self, msg):
         try:
-            request = conversions.parse_json_msg(msg, 'remove/help_request/v1')
+            request = conversions.parse_json_msg(msg, HELP_REQUEST_SCHEMA)
         except ValueError as exc:
             self.get_logger().warn(f'help request ignored: {exc}')
             return
-        # The policy re-publishes a request while it waits, with the original stamp: answer
-        # each request once, and a copy of one it never heard (it started late) too.
-        key = request.get('stamp')
-        if key in self._heard:
-            return
-        self._heard.add(key)
-        self._due = self.get_clock().now().nanoseconds * 1e-9 + self.config.reply_delay_s
+        self.schedule.hear(request, self.get_clock().now().nanoseconds * 1e-9)
 
     def _on_timer(self):
-        if self._due is None or self._pose is None:
+        if self._pose is None or not self.schedule.due(
+                self.get_clock().now().nanoseconds * 1e-9):
             return
-        if self.get_clock().now().nanoseconds * 1e-9 < self._due:
-            return
-        self._due = None
         answer = self.operator.answer(self._pose)
         self.answers.append(answer)
         self.get_logger().info(f'operator says: {answer.text!r}')

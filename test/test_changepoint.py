@@ -13,9 +13,10 @@ import math
 import numpy as np
 import pytest
 
-from remove_nav.core.changepoint import (ChangepointConfig, ChangepointResult, calibrate,
-                                         NormalGammaPrior, offline_changepoints,
-                                         offline_posterior, OnlineChangepointDetector)
+from remove_nav.core.changepoint import (ChangepointConfig, ChangepointResult,
+                                         NormalGammaPrior, OnlineChangepointDetector)
+from remove_nav.core.changepoint_calibration import baseline_from, calibrate
+from remove_nav.core.changepoint_offline import offline_changepoints, offline_posterior
 from remove_nav.core.settings import ConfigError
 
 SIGMA = 0.5
@@ -466,7 +467,6 @@ def test_calibrate_refuses_too_little_data():
 def test_a_calibrated_baseline_catches_a_stream_that_starts_high():
     # An obstacle already in view at start: the warm-up would learn the high level as
     # normal; a baseline calibrated on obstacle-free runs does not.
-    from remove_nav.core.changepoint import baseline_from
     rng = np.random.default_rng(4)
     free = [rng.lognormal(np.log(0.01), 0.5, 400) for _ in range(5)]
     config = baseline_from(free, ChangepointConfig(eps_min=0.05))

@@ -6,7 +6,7 @@ import pytest
 
 from remove_nav import demo
 from remove_nav.replay import replay_bag
-from remove_nav.report import RunLog
+from remove_nav.runlog import RunLog
 
 pytestmark = [pytest.mark.slow, pytest.mark.ros]
 CONTROL_PERIOD = 0.05

@@ -5,9 +5,9 @@ import pytest
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.language import Translator
 from remove_nav.core.policy import EnsemblePolicy
-from remove_nav.nodes.uncertainty_monitor import MonitorNodeConfig
+from remove_nav.episode import run_episode
+from remove_nav.core.monitor import MonitorConfig
 from remove_sim import HuskyWorld, load_scenario
-from remove_sim.episode import run_episode
 from remove_sim.operator import ScriptedOperator
 
 pytestmark = pytest.mark.slow
@@ -15,15 +15,15 @@ pytestmark = pytest.mark.slow
 
 @pytest.fixture(scope='module')
 def parts():
-    return (EnsemblePolicy.load_default(), MonitorNodeConfig().changepoint,
+    return (EnsemblePolicy.load_default(), MonitorConfig(),
             Translator(load_action_set('husky')))
 
 
 @pytest.mark.parametrize('scenario', ['tree', 'scenario3'])
 def test_with_feedback_the_robot_asks_and_moves_on_to_the_goal(parts, scenario):
-    policy, changepoint, translator = parts
+    policy, monitor, translator = parts
     with HuskyWorld(load_scenario(scenario), seed=0) as world:
-        result = run_episode(world, policy, changepoint, translator, seed=0)
+        result = run_episode(world, policy, monitor, translator, seed=0)
     assert result.reached, result
     assert result.helps and all(h.status == 'ok' for h in result.helps)
     assert result.helps[0].nearest_obstacle < 4.5, 'it asked with the obstacle in view'
@@ -31,9 +31,9 @@ def test_with_feedback_the_robot_asks_and_moves_on_to_the_goal(parts, scenario):
 
 
 def test_without_feedback_it_stops_when_it_asks_and_never_gets_there(parts):
-    policy, changepoint, _ = parts
+    policy, monitor, _ = parts
     with HuskyWorld(load_scenario('tree'), seed=0) as world:
-        result = run_episode(world, policy, changepoint, translator=None, seed=0)
+        result = run_episode(world, policy, monitor, translator=None, seed=0)
     assert not result.reached and not result.collided
     assert len(result.helps) == 1 and result.modes[-1] == 'WAITING_FOR_HELP'
 

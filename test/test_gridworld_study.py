@@ -7,14 +7,15 @@ import pytest
 
 from remove_nav import cli
 from remove_nav.core.actions import load_action_set
-from remove_nav.core.changepoint import baseline_from, calibrate, ChangepointConfig
+from remove_nav.core.changepoint import ChangepointConfig
+from remove_nav.core.changepoint_calibration import baseline_from, calibrate
 from remove_nav.core.grid_policies import CnnConfig, ForestConfig, McDropoutPolicy, \
     RandomForestPolicy
 from remove_nav.core.language import Translator
 from remove_nav.core.uncertainty import auroc
 from remove_nav.gridworld import GRID_CHANGEPOINT
 from remove_sim import gridworld as gw
-from remove_sim.gridworld_episode import run_episodes
+from remove_nav.gridworld_episode import run_episodes
 from remove_sim.gridworld_observations import Observer
 
 L = 10

@@ -1,20 +1,52 @@
-"""The dependency rule of DESIGN.md section 2: cores never touch ROS."""
+"""
+The dependency rules of DESIGN.md section 2, enforced: cores never touch ROS, core imports
+nothing of the project outside core, no import cycles, nodes never import each other, and the
+benchmarks, the in-process episode and the offline replay run with rclpy unimportable.
+
+Each rule is a function of a source tree, so a test can show it catching a broken tree.
+"""
 
 import ast
+import pathlib
+import subprocess
+import sys
 
 from conftest import REPO
 
 FORBIDDEN_ROOTS = ('rclpy',)
+PACKAGES = ('remove_nav', 'remove_sim')
 
 
-def _imports(path):
+def _imports(path, modules=()):
+    """
+    Every ``(module, line)`` a file imports, at module level or inside functions.
+
+    With ``modules`` (the project's), ``from package import submodule`` counts as importing
+    the submodule (not the package's ``__init__``).
+    """
     tree = ast.parse(path.read_text(), filename=str(path))
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             for alias in node.names:
                 yield alias.name, node.lineno
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            yield node.module, node.lineno
+            names = [f'{node.module}.{a.name}' for a in node.names]
+            submodules = [n for n in names if n in modules]
+            yield from ((n, node.lineno) for n in submodules)
+            if len(submodules) < len(names):
+                yield node.module, node.lineno
+
+
+def _module_name(path, root):
+    rel = path.relative_to(root).with_suffix('')
+    parts = rel.parts[:-1] if rel.name == '__init__' else rel.parts
+    return '.'.join(parts)
+
+
+def _modules(root, packages=PACKAGES):
+    """``{module name: path}`` of every Python file of the packages under ``root``."""
+    return {_module_name(p, root): p for package in packages
+            for p in sorted((root / package).rglob('*.py'))}
 
 
 def _is_ros(module):
@@ -22,24 +54,188 @@ def _is_ros(module):
     return root in FORBIDDEN_ROOTS or root.endswith('_msgs') or root == 'rcl_interfaces'
 
 
-def _pure_modules():
-    files = sorted((REPO / 'remove_nav' / 'core').rglob('*.py'))
-    files += [p for p in sorted((REPO / 'remove_sim').rglob('*.py')) if p.name != 'sim_node.py']
+def _pure_modules(root=REPO):
+    files = sorted((root / 'remove_nav' / 'core').rglob('*.py'))
+    files += [p for p in sorted((root / 'remove_sim').rglob('*.py')) if p.name != 'sim_node.py']
     return files
+
+
+def ros_imports(root=REPO):
+    return [f'{p.relative_to(root)}:{line} imports {mod}'
+            for p in _pure_modules(root) for mod, line in _imports(p) if _is_ros(mod)]
+
+
+def dependency_graph(root=REPO):
+    """``{module: {project modules it imports}}`` (a package import counts as its __init__)."""
+    modules = _modules(root)
+    graph = {}
+    for name, path in modules.items():
+        edges = set()
+        for imported, _ in _imports(path, modules):
+            if imported in modules and imported != name:
+                edges.add(imported)
+        graph[name] = edges
+    return graph
+
+
+def import_cycles(root=REPO):
+    """Each cycle of the import graph once, as a list of modules (Tarjan's SCCs)."""
+    graph = dependency_graph(root)
+    index, low, on_stack, stack, cycles = {}, {}, set(), [], []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                cycles.append(sorted(component))
+
+    sys.setrecursionlimit(max(sys.getrecursionlimit(), 10_000))
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return cycles
+
+
+def outward_core_imports(root=REPO):
+    """Imports in ``remove_nav/core`` of project modules outside core (the root too)."""
+    modules = _modules(root)
+    out = []
+    for name, path in modules.items():
+        if not name.startswith('remove_nav.core'):
+            continue
+        for imported, line in _imports(path, modules):
+            top = imported.split('.')[0]
+            if top in PACKAGES and not (imported == 'remove_nav.core'
+                                        or imported.startswith('remove_nav.core.')):
+                if imported in modules or imported.split('.')[0] == imported:
+                    out.append(f'{path.relative_to(root)}:{line} imports {imported}')
+    return out
+
+
+def nodes_importing_nodes(root=REPO):
+    """Node modules that import another node module (shared helpers live in nodes/__init__)."""
+    modules = _modules(root)
+    out = []
+    for name, path in modules.items():
+        if not name.startswith('remove_nav.nodes.'):
+            continue
+        for imported, line in _imports(path, modules):
+            if imported.startswith('remove_nav.nodes.') and imported in modules and \
+                    imported != name:
+                out.append(f'{path.relative_to(root)}:{line} imports {imported}')
+    return out
 
 
 def test_pure_modules_exist():
     names = {p.name for p in _pure_modules()}
-    assert 'settings.py' in names and 'world.py' in names
+    assert {'settings.py', 'loop.py', 'protocol.py', 'monitor.py', 'world.py'} <= names
 
 
 def test_core_and_sim_never_import_ros():
-    offenders = [f'{p.relative_to(REPO)}:{line} imports {mod}'
-                 for p in _pure_modules() for mod, line in _imports(p) if _is_ros(mod)]
-    assert offenders == []
+    assert ros_imports() == []
 
 
-def test_the_rule_catches_a_ros_import(tmp_path):
-    bad = tmp_path / 'bad.py'
-    bad.write_text('import numpy\nfrom sensor_msgs.msg import LaserScan\nimport rclpy.node\n')
-    assert [m for m, _ in _imports(bad) if _is_ros(m)] == ['sensor_msgs.msg', 'rclpy.node']
+def test_no_import_cycles():
+    assert import_cycles() == []
+
+
+def test_core_imports_nothing_of_the_project_outside_core():
+    assert outward_core_imports() == []
+
+
+def test_nodes_never_import_each_other():
+    assert nodes_importing_nodes() == []
+
+
+def _tree(tmp_path, files):
+    for name, text in files.items():
+        path = tmp_path / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+    for package in PACKAGES:
+        (tmp_path / package).mkdir(exist_ok=True)
+        (tmp_path / package / '__init__.py').touch()
+    return tmp_path
+
+
+def test_the_rules_catch_what_they_forbid(tmp_path):
+    root = _tree(tmp_path, {
+        'remove_nav/core/__init__.py': '',
+        'remove_nav/core/bad.py': 'import numpy\nfrom sensor_msgs.msg import LaserScan\n'
+                                  'from remove_nav import replay\n',
+        'remove_nav/replay.py': 'def f():\n    from remove_nav.report import plot\n',
+        'remove_nav/report.py': 'from remove_nav.replay import f\n',
+        'remove_nav/nodes/__init__.py': '',
+        'remove_nav/nodes/a.py': 'from remove_nav.nodes.b import helper\n',
+        'remove_nav/nodes/b.py': 'from remove_nav.nodes import run_node\n',
+    })
+    assert ros_imports(root) == ['remove_nav/core/bad.py:2 imports sensor_msgs.msg']
+    assert import_cycles(root) == [['remove_nav.replay', 'remove_nav.report']]
+    assert outward_core_imports(root) == ['remove_nav/core/bad.py:3 imports remove_nav.replay']
+    assert nodes_importing_nodes(root) == ['remove_nav/nodes/a.py:1 imports remove_nav.nodes.b']
+
+
+# Runs in a fresh interpreter where importing rclpy (or any ROS message package) fails.
+_WITHOUT_ROS = r'''
+import importlib.abc, sys
+
+class NoRos(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        root = name.split('.')[0]
+        if root == 'rclpy' or root.endswith('_msgs') or root == 'rcl_interfaces':
+            raise ImportError(f'{name} is not importable in this test')
+        return None
+
+sys.meta_path.insert(0, NoRos())
+import remove_nav.benchmarks.table, remove_nav.benchmarks.sim, remove_nav.benchmarks.policy
+import remove_nav.benchmarks.changepoint, remove_nav.benchmarks.costmap
+import remove_nav.benchmarks.language, remove_nav.gridworld, remove_nav.gridworld_episode
+import remove_nav.replay, remove_nav.report, remove_nav.runlog
+from remove_nav.benchmarks.table import run_trial, Task
+from remove_sim import HuskyWorld, load_scenario
+record = run_trial(Task('scenario1', 'remove', 4, give_up_s=3.0))
+assert record['helps'], record
+sys.path.insert(0, 'test')
+from bagutil import write_drive_bag
+bag = sys.argv[1] + '/tree'
+goal = write_drive_bag(bag, scenario='tree', seconds=8.0)
+log, times = remove_nav.replay.replay_bag(bag, goal=goal)
+assert times, 'the replay asked for help before the tree'
+assert not any(m.split('.')[0] == 'rclpy' for m in sys.modules)
+print('ok', len(record['helps']), len(times))
+'''
+
+
+def test_benchmarks_episode_and_replay_run_without_rclpy(tmp_path):
+    result = subprocess.run([sys.executable, '-c', _WITHOUT_ROS, str(tmp_path)], cwd=REPO,
+                            text=True,
+                            capture_output=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert result.stdout.startswith('ok'), result.stdout
+
+
+def test_the_rclpy_block_is_real():
+    code = _WITHOUT_ROS.split('import remove_nav.benchmarks.table')[0] + 'import rclpy\n'
+    result = subprocess.run([sys.executable, '-c', code], cwd=REPO, text=True,
+                            capture_output=True, timeout=60)
+    assert result.returncode != 0 and 'not importable in this test' in result.stderr
+
+
+if __name__ == '__main__':
+    print(pathlib.Path(__file__).name, import_cycles(), outward_core_imports(),
+          nodes_importing_nodes())

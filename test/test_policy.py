@@ -14,13 +14,13 @@ import pytest
 import torch
 
 from remove_nav import __version__
-from remove_nav.core import policy as policy_module
+from remove_nav.core import checkpoint, policy as policy_module
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.costmap import CostmapBuilder, CostmapConfig
 from remove_nav.core.features import PCAFeaturizer
-from remove_nav.core.policy import (EnsemblePolicy, PolicyConfig, PolicyFileError,
-                                    calibration_summary)
+from remove_nav.core.policy import EnsemblePolicy, PolicyConfig, PolicyFileError
 from remove_nav.core.settings import ConfigError
+from remove_nav.core.training import calibration_summary, train_policy
 from remove_nav.core.uncertainty import decompose
 
 try:
@@ -96,7 +96,7 @@ def trained(builder, husky):
     maps, distances, actions, _ = demonstrations(builder, rng, 1500)
     episodes = np.repeat(np.arange(1500 // EPISODE_LENGTH), EPISODE_LENGTH)
     epochs_seen = []
-    policy, report = EnsemblePolicy.train(
+    policy, report = train_policy(
         maps, distances, actions, husky, TOY, episode_ids=episodes,
         progress=lambda epoch, total, info: epochs_seen.append((epoch, total, info['loss'])),
         manifest={'dataset': {'kind': 'toy', 'samples': 1500}, 'created': 'test'})
@@ -192,7 +192,7 @@ def test_several_fine_actions_are_aleatoric_not_epistemic(builder, husky):
     maps, distances, actions, _ = demonstrations(builder, rng, 1000, ambiguous_behind=True)
     config = PolicyConfig(members=5, components=8, hidden_width=32, epochs=12, batch_size=128,
                           learning_rate=3e-3, seed=11, val_fraction=0.0)
-    policy, report = EnsemblePolicy.train(maps, distances, actions, husky, config)
+    policy, report = train_policy(maps, distances, actions, husky, config)
     assert report.split == 'none' and report.member_val_accuracy is None
     behind = rng.uniform(2.8, 3.1, size=100) * rng.choice([-1.0, 1.0], size=100)
     maps, distances, _, _ = demonstrations(builder, rng, 100, bearings=behind)
@@ -222,14 +222,14 @@ def test_save_and_load_round_trip(trained, held_out, tmp_path):
     assert manifest['seeds']['members'] == [3, 4, 5, 6, 7]
     assert manifest['training']['member_val_accuracy'] == list(
         trained[1].member_val_accuracy)
-    assert set(policy_module.MANIFEST_KEYS) <= set(manifest)
+    assert set(checkpoint.MANIFEST_KEYS) <= set(manifest)
     assert not list(tmp_path.glob('*.tmp'))
 
 
 def test_the_file_is_plain_tensors_and_values(trained, tmp_path):
     path = trained[0].save(tmp_path / 'policy.pt')
     data = torch.load(path, map_location='cpu', weights_only=True)
-    assert set(policy_module.REQUIRED_KEYS) <= set(data)
+    assert set(checkpoint.REQUIRED_KEYS) <= set(data)
     assert data['format'] == 'remove_nav/policy' and data['format_version'] == 1
     assert data['action_set']['actions']['forward']['v'] == 0.8
     assert data['architecture'] == {'members': 5, 'input_dim': 9, 'hidden': [32, 32],
@@ -341,8 +341,8 @@ def test_training_is_reproducible_and_members_differ(builder, husky):
     maps, distances, actions, _ = demonstrations(builder, rng, 200)
     episodes = np.repeat(np.arange(10), 20)
     config = PolicyConfig(members=3, components=4, hidden_width=8, epochs=2, batch_size=64)
-    a, report_a = EnsemblePolicy.train(maps, distances, actions, husky, config, episodes)
-    b, report_b = EnsemblePolicy.train(maps, distances, actions, husky, config, episodes)
+    a, report_a = train_policy(maps, distances, actions, husky, config, episodes)
+    b, report_b = train_policy(maps, distances, actions, husky, config, episodes)
     for wa, wb in zip(a.network.state_dict().values(), b.network.state_dict().values()):
         assert torch.equal(wa, wb)
     assert report_a == report_b
@@ -356,10 +356,10 @@ def test_each_member_trains_as_if_alone(builder, husky):
     rng = np.random.default_rng(8)
     maps, distances, actions, _ = demonstrations(builder, rng, 200)
     common = dict(components=4, hidden_width=8, epochs=3, batch_size=64, val_fraction=0.0)
-    ensemble, _ = EnsemblePolicy.train(maps, distances, actions, husky,
-                                       PolicyConfig(members=3, seed=10, **common))
-    alone, _ = EnsemblePolicy.train(maps, distances, actions, husky,
-                                    PolicyConfig(members=1, seed=12, **common))
+    ensemble, _ = train_policy(maps, distances, actions, husky,
+                               PolicyConfig(members=3, seed=10, **common))
+    alone, _ = train_policy(maps, distances, actions, husky,
+                            PolicyConfig(members=1, seed=12, **common))
     for w_ensemble, w_alone in zip(ensemble.network.weights, alone.network.weights):
         np.testing.assert_allclose(w_ensemble[2].detach().numpy(), w_alone[0].detach().numpy(),
                                    atol=1e-5)
@@ -369,7 +369,7 @@ def test_progress_bar_option_runs(builder, husky, capsys):
     rng = np.random.default_rng(4)
     maps, distances, actions, _ = demonstrations(builder, rng, 100)
     config = PolicyConfig(members=2, components=4, hidden_width=8, epochs=2, val_fraction=0.0)
-    EnsemblePolicy.train(maps, distances, actions, husky, config, progress=True)
+    train_policy(maps, distances, actions, husky, config, progress=True)
     assert 'training 2 members' in capsys.readouterr().err
 
 
@@ -378,16 +378,15 @@ def test_training_input_is_checked(builder, husky):
     maps, distances, actions, _ = demonstrations(builder, rng, 40)
     config = PolicyConfig(members=2, components=4, hidden_width=8, epochs=1)
     with pytest.raises(ValueError, match='at least 2 episodes'):
-        EnsemblePolicy.train(maps, distances, actions, husky, config, np.zeros(40))
+        train_policy(maps, distances, actions, husky, config, np.zeros(40))
     with pytest.raises(ValueError, match="'fly'"):
-        EnsemblePolicy.train(maps, distances, np.array(['fly'] * 40), husky, config)
+        train_policy(maps, distances, np.array(['fly'] * 40), husky, config)
     with pytest.raises(ValueError, match=r'\[0, 6\]'):
-        EnsemblePolicy.train(maps, distances, np.full(40, 7), husky, config)
+        train_policy(maps, distances, np.full(40, 7), husky, config)
     with pytest.raises(ValueError, match='same length'):
-        EnsemblePolicy.train(maps, distances[:10], actions, husky, config)
+        train_policy(maps, distances[:10], actions, husky, config)
     with pytest.raises(ValueError, match='filled in by training'):
-        EnsemblePolicy.train(maps, distances, actions, husky, config,
-                             manifest={'seeds': [1]})
+        train_policy(maps, distances, actions, husky, config, manifest={'seeds': [1]})
 
 
 def test_config_is_validated():

@@ -16,8 +16,9 @@ from remove_nav import conversions
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.costmap import (CostmapConfig, costmap_to_occupancy_values, map_origin,
                                      point_to_cell)
-from remove_nav.core.policy import EnsemblePolicy, PolicyConfig
+from remove_nav.core.policy import PolicyConfig
 from remove_nav.core.safety import obstacle_in_path, velocity_limit
+from remove_nav.core.training import train_policy
 from remove_nav.nodes.policy import PolicyNode
 from remove_sim import load_scenario
 from remove_sim.demonstrations import collect
@@ -32,7 +33,7 @@ def small_policy():
     """A small ensemble trained for real on a few expert episodes: it drives toward goals."""
     husky = load_action_set('husky')
     demos = collect(load_scenario('train'), husky, episodes=6, seed=3)
-    policy, _ = EnsemblePolicy.train(
+    policy, _ = train_policy(
         demos.costmaps.astype(np.float32), demos.goal_distances, demos.actions, husky,
         PolicyConfig(members=3, components=6, hidden_width=32, epochs=8),
         episode_ids=demos.episode_ids, manifest={'costmap': CFG.to_mapping()})

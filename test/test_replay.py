@@ -11,7 +11,7 @@ from bagutil import odom_msg, T, TYPESTORE, write_drive_bag
 from remove_nav.core.bags import BagError
 from remove_nav.core.policy import EnsemblePolicy
 from remove_nav.replay import main as replay_main, replay_bag, ReplaySettings
-from remove_nav.report import EXECUTING_FEEDBACK, WAITING_FOR_HELP
+from remove_nav.runlog import EXECUTING_FEEDBACK, WAITING_FOR_HELP
 from remove_sim import HuskyWorld, load_scenario
 from remove_sim.expert import GoalSeeker
 from test_report import write_live_bag
@@ -172,21 +172,23 @@ def test_a_truncated_bag_is_a_clear_error(tmp_path, drive_bag, capsys):
     assert 'truncated or corrupt' in err and str(path) in err and 'Traceback' not in err
 
 
-def test_with_the_recorded_state_the_detector_listens_only_while_navigating(tmp_path, policy):
+def test_a_recorded_run_s_answers_reach_the_loop_when_they_reached_the_robot(tmp_path, policy):
     path = tmp_path / 'live'
     write_live_bag(path)
     log, times = replay_bag(path, policy=policy)
     assert log.clock.startswith('sim time') and log.goal == (14.0, 0.0)
     assert [r.t for r in log.recorded_help_requests] == pytest.approx([3.5])
-    assert any('remove/state' in n for n in log.notes)
+    assert any('action sequence(s) reached the loop' in n for n in log.notes)
+    # The recorded operator's steps were taken when the live policy got them ...
+    executing = [t0 for t0, _, m in log.mode_spans() if m == EXECUTING_FEEDBACK]
+    assert executing and executing[0] == pytest.approx(log.action_sequences[0].t, abs=0.06)
     helped = [(t0, t1) for t0, t1, m in log.mode_spans()
               if m in (WAITING_FOR_HELP, EXECUTING_FEEDBACK)]
-    assert helped and helped[0][0] == pytest.approx(3.5, abs=0.05)
 
     def inside(t):
         return any(t0 + 1e-6 < t < t1 - 1e-6 for t0, t1 in helped)
-    # The policy ran all along, but the detector only heard the navigating samples.
-    assert any(inside(t) for t in log.uncertainty_t)
+    # ... and, as live, neither the policy nor the detector ran while someone else drove.
+    assert log.uncertainty_t.size and not any(inside(t) for t in log.uncertainty_t)
     assert not any(inside(t) for t in log.changepoint_t)
     assert not any(inside(t) for t in times)
 

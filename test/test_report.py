@@ -10,8 +10,9 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from bagutil import _header, odom_msg, T, TYPESTORE
 from remove_nav.core.bags import BagError, REMOVE_TOPICS
 from remove_nav.core.costmap import CostmapConfig, costmap_to_occupancy_values
-from remove_nav.report import (EXECUTING_FEEDBACK, format_steps, GOAL_REACHED, NAVIGATING,
-                               RunLog, WAITING_FOR_HELP, write_report)
+from remove_nav.report import format_steps, write_report
+from remove_nav.runlog import (EXECUTING_FEEDBACK, GOAL_REACHED, NAVIGATING, RunLog,
+                               WAITING_FOR_HELP)
 
 TREE = (7.0, 0.0, 0.5)
 INSTRUCTION = 'go around the tree on the left: turn left 45 degrees, then forward 3 m'

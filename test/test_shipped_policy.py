@@ -6,7 +6,7 @@ import pytest
 from remove_nav.core.costmap import CostmapConfig
 from remove_nav.core.policy import EnsemblePolicy
 from remove_nav.train import calibrate
-from remove_sim.evaluation import free_driving_success
+from remove_nav.episode import free_driving_success
 
 pytestmark = pytest.mark.slow
 

@@ -76,11 +76,11 @@ def _parts():
         from remove_nav.core.actions import load_action_set
         from remove_nav.core.language import Translator
         from remove_nav.core.policy import EnsemblePolicy
-        from remove_nav.nodes.uncertainty_monitor import MonitorNodeConfig
+        from remove_nav.core.monitor import MonitorConfig
 
         torch.set_num_threads(1)
         _PARTS.update(policy=EnsemblePolicy.load_default(),
-                      changepoint=MonitorNodeConfig().changepoint,
+                      monitor=MonitorConfig(),
                       translator=Translator(load_action_set('husky')))
     return _PARTS
 
@@ -137,7 +137,7 @@ def run_trial(task: Task) -> dict:
     if task.ros:
         return run_ros_trial(task)
     from remove_sim import HuskyWorld, load_scenario
-    from remove_sim.episode import run_dwa_episode, run_episode
+    from remove_nav.episode import run_dwa_episode, run_episode
 
     with HuskyWorld(load_scenario(task.scenario), seed=task.seed) as world:
         if task.method == 'dwa':
@@ -145,7 +145,7 @@ def run_trial(task: Task) -> dict:
         else:
             parts = _parts()
             translator = parts['translator'] if task.method == 'remove' else None
-            result = run_episode(world, parts['policy'], parts['changepoint'], translator,
+            result = run_episode(world, parts['policy'], parts['monitor'], translator,
                                  seed=task.seed, give_up_s=task.give_up_s)
         obstacles = world.scenario.obstacles
         record = _record(task, result.reached, result.collided, result.stuck, result.time,
@@ -160,14 +160,14 @@ def run_trial(task: Task) -> dict:
 
 def run_ros_trial(task: Task, wall_limit_s: float = 600.0) -> dict:
     """
-    The same trial through the real ROS graph: the simulator node in lockstep, and either the
-    RE-MOVE nodes (with the scripted operator node for ``remove``) or ``dwa_baseline``, over
-    DDS in one process, in sim time.
+    The same trial through the real ROS graph: the simulator node and either the RE-MOVE
+    nodes (with the scripted operator node for ``remove``) or ``dwa_baseline``, over DDS in
+    one process, in sim time and deterministic lockstep (:class:`~remove_nav.bringup.Lockstep`).
     """
     import rclpy
     from rclpy.context import Context
 
-    from remove_nav.bringup import build_nodes, DEFAULT_PARAMS, ros_args, running, spinning
+    from remove_nav.bringup import build_nodes, DEFAULT_PARAMS, in_lockstep, ros_args
     from remove_nav.demo import _observer
 
     context = Context()
@@ -175,30 +175,26 @@ def run_ros_trial(task: Task, wall_limit_s: float = 600.0) -> dict:
     try:
         nodes = build_nodes(context=context, scenario=task.scenario, seed=task.seed,
                             operator='scripted' if task.method == 'remove' else 'none',
-                            lockstep=True, real_time_factor=0.0, llm=False,
+                            driven=True, llm=False,
                             planner='dwa' if task.method == 'dwa' else 'remove')
         observer = _observer(context)
         sim = nodes[0]
         poses, anchor, stuck = [], None, False
         started = time.monotonic()
-        with running(nodes + [observer], context=context, threads=4) as executor:
-            with spinning(executor):
-                while not observer.finished and time.monotonic() - started < wall_limit_s:
-                    time.sleep(0.02)
-                    st = observer.status
-                    if st is None:
-                        continue
-                    here = (st['pose']['x'], st['pose']['y'], st['time'])
-                    if not poses or here[2] - poses[-1][2] >= 0.5:
-                        poses.append(here)
-                    if anchor is None or math.hypot(here[0] - anchor[0],
-                                                    here[1] - anchor[1]) > 0.1:
-                        anchor = here
-                    if task.give_up_s > 0 and here[2] - anchor[2] >= task.give_up_s:
-                        stuck = True
-                        break
-                time.sleep(0.2)
-            # Not spinning any more; the nodes (and the simulated world) are still there.
+        with in_lockstep(nodes + [observer], context) as step:
+            while not observer.finished and time.monotonic() - started < wall_limit_s:
+                step.cycle()
+                world = sim.world
+                here = (*world.pose()[:2], world.time)
+                if not poses or here[2] - poses[-1][2] >= 0.5:
+                    poses.append(here)
+                if anchor is None or math.hypot(here[0] - anchor[0],
+                                                here[1] - anchor[1]) > 0.1:
+                    anchor = here
+                if task.give_up_s > 0 and here[2] - anchor[2] >= task.give_up_s:
+                    stuck = True
+                    break
+            step.settle()
             wall = time.monotonic() - started
             st = sim.status()
             world = sim.world

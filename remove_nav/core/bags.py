@@ -19,6 +19,7 @@ import numpy as np
 from remove_nav.core.actions import ActionSet
 from remove_nav.core.costmap import CostmapBuilder, CostmapConfig, ScanError
 from remove_nav.core.demonstrations import Demonstrations, snap_to_action
+from remove_nav.core.transport import quaternion_to_yaw
 
 
 class BagError(ValueError):
@@ -378,13 +379,9 @@ def latest_before(times: Sequence[float], t: float) -> int:
     return bisect.bisect_right(times, t) - 1
 
 
-def quaternion_yaw(q) -> float:
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-
-
 def odometry_pose(msg):
-    p = msg.pose.pose
-    return p.position.x, p.position.y, quaternion_yaw(p.orientation)
+    p, o = msg.pose.pose, msg.pose.pose.orientation
+    return p.position.x, p.position.y, quaternion_to_yaw(o.x, o.y, o.z, o.w)
 
 
 def twist_of(msg):

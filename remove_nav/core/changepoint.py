@@ -9,8 +9,9 @@ Two views of one model (PAPER.md section 3):
   and the memory is constant over a deployment of hours. (Fearnhead & Liu 2007 bound the
   hypotheses of the same online recursion by resampling; a cap with the tail merged into the
   last bin is deterministic and, for a detector that only asks about recent changes, enough.)
-- :func:`offline_changepoints` and :func:`offline_posterior`: the exact offline algorithm of
-  Fearnhead 2006 (segment posterior by backward recursion, changepoint marginals by
+- :func:`~remove_nav.core.changepoint_offline.offline_changepoints` and
+  :func:`~remove_nav.core.changepoint_offline.offline_posterior`: the exact offline algorithm
+  of Fearnhead 2006 (segment posterior by backward recursion, changepoint marginals by
   forward-backward, MAP segmentation by a Viterbi recursion) for replay and analysis. With the
   same prior and hazard its evidence equals the uncapped online detector's.
 
@@ -44,9 +45,11 @@ Deciding and calibrating
 Help is requested when the posterior mass on a changepoint within the last ``window``
 samples passes ``threshold`` and the new regime's mean is ``factor`` times the old one's (a
 decrease never asks), for ``debounce`` samples in a row; :meth:`OnlineChangepointDetector.reset`
-after feedback starts afresh with a hold-off. :func:`calibrate` picks ``threshold`` from
+after feedback starts afresh with a hold-off.
+:func:`~remove_nav.core.changepoint_calibration.calibrate` picks ``threshold`` from
 obstacle-free runs so that an upper confidence bound of the false-request rate meets a
-target.
+target, and :func:`~remove_nav.core.changepoint_calibration.baseline_from` sets the
+obstacle-free ``baseline`` the detector can start from.
 
 Index conventions
 -----------------
@@ -59,10 +62,10 @@ sample of the new regime* (``t - r``), online and offline.
 
 import dataclasses
 import math
-from typing import List, Optional, Sequence, Tuple
+from typing import Optional, Tuple
 
 import numpy as np
-from scipy.special import gammainccinv, gammaln, ndtri
+from scipy.special import gammaln, ndtri
 
 from remove_nav.core.settings import ConfigError, Settings, setting
 
@@ -82,7 +85,8 @@ class ChangepointConfig(Settings):
     below the 10 to 50 times rise the paper reports), ``hazard`` 1/250 (a regime per 12.5 s a
     priori), ``hold_off`` 40 (2 s). With them 99.5 % of 10x jumps are flagged within 5 samples
     and 99 % of 10,000-sample obstacle-free runs raise no request. The ``threshold`` default
-    is a placeholder: :func:`calibrate` sets it from obstacle-free runs of the real policy.
+    is a placeholder: :func:`~remove_nav.core.changepoint_calibration.calibrate` sets it from
+    obstacle-free runs of the real policy.
     """
 
     hazard: float = setting(
@@ -583,287 +587,3 @@ def _logaddexp(a: float, b: float) -> float:
 def _frozen(array: np.ndarray) -> np.ndarray:
     array.flags.writeable = False
     return array
-
-
-def baseline_from(signals: Sequence, config: Optional[ChangepointConfig] = None,
-                  **overrides) -> ChangepointConfig:
-    """
-    Set ``baseline`` and ``baseline_scale`` from held-out obstacle-free runs of the policy.
-
-    The level is the median of all samples; the scale is the robust scale of the
-    differences of ``log(x + eps)`` within each run (as the warm-up computes it), pooled.
-
-    :param signals: obstacle-free runs, each ``(N_i,)`` raw uncertainty [nats].
-    :return: ``config`` with the two settings filled in.
-    :raises ConfigError: when there are fewer than ``warmup`` samples in all.
-    """
-    base = _configured(config, overrides)
-    runs = [np.maximum(np.asarray(s, dtype=np.float64).ravel(), 0.0) for s in signals]
-    runs = [r[np.isfinite(r)] for r in runs]
-    allx = np.concatenate(runs) if runs else np.zeros(0)
-    if allx.size < base.warmup:
-        raise ConfigError(f'baseline_from needs at least {base.warmup} samples, got '
-                          f'{allx.size}')
-    level = max(float(np.median(allx)), _TINY_LEVEL)
-    eps = max(base.eps_fraction * level, base.eps_min)
-    diffs = np.concatenate([np.diff(np.log(r + eps)) for r in runs if r.size >= 2])
-    scale = _MAD_TO_SIGMA * float(np.median(np.abs(diffs))) / math.sqrt(2.0)
-    return dataclasses.replace(base, baseline=level, baseline_scale=max(scale, 0.0))
-
-
-def calibrate(signals: Sequence, target_rate: float = 1e-5, confidence: float = 0.9,
-              config: Optional[ChangepointConfig] = None, **overrides) -> ChangepointConfig:
-    """
-    Pick ``threshold`` from held-out obstacle-free runs so that false requests stay rare.
-
-    Every signal is run through a fresh detector with ``config``. At each decision sample
-    (warm-up excluded) the score is ``changepoint_probability`` when the rise condition
-    (``factor``) holds, else 0; the debounced score is its minimum over the last ``debounce``
-    samples, and at threshold ``tau`` a request is counted wherever the debounced score crosses
-    ``tau`` from below. Every crossing counts, also those the once-per-changepoint rule would
-    merge, so the count is an upper bound on the detector's requests.
-
-    The returned threshold is the smallest on a fine grid over [0.01, 0.9999] at which the
-    one-sided upper ``confidence`` bound of the false-request rate (exact Poisson bound on the
-    count, divided by the decision samples) is at most ``target_rate``, and stays so for every
-    higher grid value. So a short calibration set cannot pass for a good one: with no false
-    request at all the bound is ``-log(1 - confidence) / samples``, and fewer samples than
-    that needs is an error. At 20 Hz, 1e-5 per sample is one false request in 1.4 hours, and
-    needs 230,000 obstacle-free samples (3.2 hours) at confidence 0.9.
-
-    :param signals: obstacle-free runs, each a ``(N_i,)`` array of raw uncertainty [nats].
-    :param target_rate: largest acceptable false requests per sample, in (0, 1).
-    :param confidence: level of the upper bound on the rate, in (0, 1).
-    :param config: the settings to start from (None: the defaults); only ``threshold`` changes.
-    :param overrides: keyword settings replacing those of ``config``.
-    :return: ``config`` with the calibrated ``threshold`` (rounded up to 1e-4).
-    :raises ConfigError: when ``target_rate`` or ``confidence`` is not in (0, 1), the signals
-        are too short to show the target, or no threshold meets it (the message gives the rate;
-        raise ``factor`` or ``debounce``).
-    """
-    base = _configured(config, overrides)
-    for name, value in (('target_rate', target_rate), ('confidence', confidence)):
-        if not 0.0 < value < 1.0:
-            raise ConfigError(f'{name} must be in (0, 1), got {value!r}')
-    lows, highs, samples = [], [], 0
-    k = base.debounce
-    for signal in signals:
-        detector = OnlineChangepointDetector(base)
-        score = []
-        for value in np.asarray(signal, dtype=np.float64).ravel():
-            result = detector.update(value)
-            if result.rejected or result.warming_up:
-                continue
-            rise = result.ratio is not None and math.log(result.ratio) >= detector._log_factor
-            score.append(result.changepoint_probability if rise else 0.0)
-        samples += len(score)
-        if len(score) < k:
-            continue
-        score = np.asarray(score)
-        windows = np.lib.stride_tricks.sliding_window_view(score, k)
-        debounced = np.concatenate([np.zeros(k - 1), windows.min(axis=1)])
-        previous = np.concatenate([[0.0], debounced[:-1]])
-        rising = debounced > previous
-        lows.append(previous[rising])
-        highs.append(debounced[rising])
-    needed = math.ceil(-math.log1p(-confidence) / target_rate)
-    if samples < needed:
-        raise ConfigError(
-            f'calibrate needs at least {needed} obstacle-free decision samples to show a '
-            f'false-request rate of {target_rate:g} at confidence {confidence:g}, got '
-            f'{samples} (warm-up of {base.warmup} samples per signal excluded)')
-    lows = np.sort(np.concatenate(lows)) if lows else np.zeros(0)
-    highs = np.sort(np.concatenate(highs)) if highs else np.zeros(0)
-    logit = np.linspace(math.log(0.01 / 0.99), math.log(0.9999 / 0.0001), 4000)
-    grid = 1.0 / (1.0 + np.exp(-logit))
-    # a crossing from p up to d counts at every tau in (p, d]
-    counts = np.searchsorted(lows, grid, side='left') - np.searchsorted(highs, grid, side='left')
-    bound = gammainccinv(counts + 1.0, 1.0 - confidence) / samples
-    ok = np.flip(np.logical_and.accumulate(np.flip(bound <= target_rate)))
-    if not ok.any():
-        raise ConfigError(
-            f'no threshold meets target_rate {target_rate:g}: at threshold {grid[-1]:.4f} '
-            f'there are {counts[-1]} false requests in {samples} samples (upper bound '
-            f'{bound[-1]:.3g} per sample); raise factor (now {base.factor:g}) or debounce '
-            f'(now {base.debounce})')
-    tau = math.ceil(float(grid[np.argmax(ok)]) * 1e4) / 1e4
-    return dataclasses.replace(base, threshold=min(tau, 0.9999))
-
-
-class _Segments:
-    """
-    Normal-Gamma log marginal likelihood of segments ``y[t:s + 1]`` (Fearnhead 2006 ``P(t, s)``).
-
-    For all starts of one end or all ends of one start, from cumulative sums.
-    """
-
-    def __init__(self, y: np.ndarray, prior: NormalGammaPrior):
-        z = y - prior.mu
-        self._c1 = np.concatenate([[0.0], np.cumsum(z)])
-        self._c2 = np.concatenate([[0.0], np.cumsum(z * z)])
-        m = np.arange(len(y) + 1, dtype=np.float64)
-        m[0] = 1.0
-        alpha = prior.alpha + 0.5 * m
-        kappa = prior.kappa + m
-        self._m = m
-        self._alpha = alpha
-        # prior.kappa * m ybar**2 / (2 kappa_m) = prior.kappa s1**2 / (2 m kappa_m)
-        self._shrink = prior.kappa / (2.0 * m * kappa)
-        self._const = (gammaln(alpha) - gammaln(prior.alpha) + prior.alpha * math.log(prior.beta)
-                       + 0.5 * (math.log(prior.kappa) - np.log(kappa))
-                       - 0.5 * m * math.log(2.0 * math.pi))
-        self._beta0 = prior.beta
-
-    def _loglik(self, s1, s2, m):
-        m_count = self._m[m]
-        scatter = np.maximum(s2 - s1 * s1 / m_count, 0.0)
-        beta = self._beta0 + 0.5 * scatter + self._shrink[m] * s1 * s1
-        return self._const[m] - self._alpha[m] * np.log(beta)
-
-    def ending_at(self, s: int) -> np.ndarray:
-        """``(s + 1,)`` log p(y[t:s + 1]) for t = 0 .. s."""
-        lengths = slice(s + 1, 0, -1)
-        return self._loglik(self._c1[s + 1] - self._c1[:s + 1],
-                            self._c2[s + 1] - self._c2[:s + 1], lengths)
-
-    def starting_at(self, t: int) -> np.ndarray:
-        """``(n - t,)`` log p(y[t:s + 1]) for s = t .. n - 1."""
-        lengths = slice(1, len(self._c1) - t)
-        return self._loglik(self._c1[t + 1:] - self._c1[t], self._c2[t + 1:] - self._c2[t],
-                            lengths)
-
-
-def _logsumexp(a: np.ndarray) -> float:
-    top = a.max()
-    if not np.isfinite(top):
-        return float(top)
-    return float(top + math.log(np.exp(a - top).sum()))
-
-
-def _offline_inputs(signal, config, overrides, prior, eps):
-    cfg = _configured(config, overrides)
-    x = np.asarray(signal, dtype=np.float64)
-    if x.ndim != 1:
-        raise ValueError(f'signal must be one-dimensional, got shape {x.shape}')
-    bad = np.flatnonzero(~np.isfinite(x))
-    if bad.size:
-        raise ValueError(f'signal must be finite; sample {bad[0]} is {x[bad[0]]}')
-    x = np.maximum(x, 0.0)
-    if (prior is None) != (eps is None):
-        raise ValueError('give both prior and eps, or neither')
-    if prior is None and x.size:
-        eps, prior = scale_aware_prior(x, cfg)
-    y = np.log(x + eps) if x.size else x
-    return cfg, y, prior, eps
-
-
-@dataclasses.dataclass(frozen=True)
-class OfflineResult:
-    """
-    Exact posterior of the offline model (Fearnhead 2006).
-
-    :param changepoints: MAP segmentation, first index of each new regime, ascending.
-    :param probabilities: ``(n,)`` posterior probability that sample i starts a new regime
-        (0 at index 0).
-    :param log_evidence: ``log p(y)`` summed over all segmentations.
-    :param eps: log offset used, original units (None for an empty signal).
-    :param prior: Normal-Gamma prior used for ``log(x + eps)`` (None for an empty signal).
-    """
-
-    changepoints: List[int]
-    probabilities: np.ndarray
-    log_evidence: float
-    eps: Optional[float]
-    prior: Optional[NormalGammaPrior]
-
-
-def offline_changepoints(signal, config: Optional[ChangepointConfig] = None, *,
-                         prior: Optional[NormalGammaPrior] = None, eps: Optional[float] = None,
-                         **overrides) -> List[int]:
-    """
-    MAP changepoints of a whole recorded signal (Fearnhead 2006 model, Viterbi recursion).
-
-    The model is the online detector's: ``log(x + eps)`` piecewise constant plus Gaussian
-    noise, a Normal-Gamma prior per segment and a geometric prior on segment lengths from
-    ``hazard`` (a changepoint before each sample with probability ``hazard``). Without
-    ``prior`` and ``eps``, both come from robust statistics of the whole signal
-    (:func:`scale_aware_prior`). O(n**2) time, vectorised over segment starts, O(n) memory,
-    no pruning: about 0.1 s for 3,000 samples, 1 s for 10,000.
-
-    :param signal: ``(n,)`` raw uncertainty, finite; negatives are clipped to 0.
-    :param config: settings (``hazard``, ``prior_*``, ``eps_fraction``, ``scale_floor`` are
-        used); None for the defaults. Keyword overrides replace single settings.
-    :param prior: Normal-Gamma prior of ``log(x + eps)``, to match an online detector.
-    :param eps: the log offset that goes with ``prior``.
-    :return: changepoint indices ascending, each the first sample of a new regime.
-    :raises ValueError: when the signal is not 1-D or holds a non-finite sample (named).
-    """
-    cfg, y, prior, eps = _offline_inputs(signal, config, overrides, prior, eps)
-    n = len(y)
-    if n < 2:
-        return []
-    segments = _Segments(y, prior)
-    log_h, log_1mh = math.log(cfg.hazard), math.log1p(-cfg.hazard)
-    # log g(l) and log(1 - G(l - 1)) of a segment of l samples: (l - 1) log(1 - H) (+ log H)
-    survival = np.arange(n) * log_1mh
-    # best[t]: log max over segmentations of y[:t] followed by a changepoint at t
-    best = np.empty(n + 1)
-    best[0] = 0.0
-    back = np.zeros(n + 1, dtype=np.int64)
-    for s in range(n - 1):
-        score = best[:s + 1] + segments.ending_at(s) + survival[s::-1]
-        back[s + 1] = int(score.argmax())
-        best[s + 1] = score[back[s + 1]] + log_h
-    score = best[:n] + segments.ending_at(n - 1) + survival[::-1]
-    t = int(score.argmax())
-    changepoints = []
-    while t > 0:
-        changepoints.append(t)
-        t = int(back[t])
-    return changepoints[::-1]
-
-
-def offline_posterior(signal, config: Optional[ChangepointConfig] = None, *,
-                      prior: Optional[NormalGammaPrior] = None, eps: Optional[float] = None,
-                      **overrides) -> OfflineResult:
-    """
-    Exact changepoint posterior of a whole signal (Fearnhead 2006).
-
-    The backward recursion
-
-    ``Q(t) = sum_{s=t}^{n-2} P(t, s) g(s - t + 1) Q(s + 1) + P(t, n - 1) (1 - G(n - t - 1))``
-
-    (Theorem 1 with indices from 0: ``Q(t)`` the probability of ``y[t:]`` given a changepoint
-    at t, ``P(t, s)`` the marginal likelihood of segment ``y[t:s + 1]``, ``g`` the geometric
-    segment-length pmf ``H (1 - H)**(l - 1)`` and ``G`` its distribution function), the
-    matching forward recursion for ``p(y[:t], changepoint at t)``, their product for the
-    changepoint marginals, and the MAP segmentation. Arguments as for
-    :func:`offline_changepoints`. O(n**2) time, O(n) memory.
-
-    :return: an :class:`OfflineResult`.
-    """
-    cfg, y, prior, eps = _offline_inputs(signal, config, overrides, prior, eps)
-    n = len(y)
-    if n == 0:
-        return OfflineResult([], np.zeros(0), 0.0, eps, prior)
-    segments = _Segments(y, prior)
-    log_h, log_1mh = math.log(cfg.hazard), math.log1p(-cfg.hazard)
-    survival = np.arange(n) * log_1mh
-    # Fearnhead 2006 Theorem 1, from the end: back[t] = log Q(t)
-    back = np.empty(n + 1)
-    back[n] = 0.0
-    for t in range(n - 1, -1, -1):
-        terms = segments.starting_at(t) + survival[:n - t]
-        terms[:-1] += log_h + back[t + 1:n]
-        back[t] = _logsumexp(terms)
-    # forward[t] = log p(y[:t], changepoint at t)
-    forward = np.empty(n)
-    forward[0] = 0.0
-    for t in range(1, n):
-        forward[t] = log_h + _logsumexp(forward[:t] + segments.ending_at(t - 1)
-                                        + survival[t - 1::-1])
-    probabilities = np.exp(forward + back[:n] - back[0])
-    probabilities[0] = 0.0
-    changepoints = offline_changepoints(signal, cfg, prior=prior, eps=eps)
-    return OfflineResult(changepoints, np.minimum(probabilities, 1.0), float(back[0]), eps,
-                         prior)

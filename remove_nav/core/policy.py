@@ -6,54 +6,36 @@ Each of the ``K`` members maps the goal-conditioned observation ``[pc_1 .. pc_k,
 over the actions. Members are trained by behaviour cloning (cross entropy, i.e. maximum
 likelihood) each on its own bootstrap resample of the demonstrations and from its own random
 initialisation (seed + member index), so they agree where there was data and disagree where
-there was none; that disagreement is the epistemic uncertainty that tells the robot when to ask
-(:mod:`remove_nav.core.uncertainty`). The chosen action is the argmax of the mean distribution.
+there was none (:func:`remove_nav.core.training.train_policy`); that disagreement is the
+epistemic uncertainty that tells the robot when to ask (:mod:`remove_nav.core.uncertainty`).
+The chosen action is the argmax of the mean distribution.
 
 The members' weights are stacked, ``(K, in, out)`` per layer, so all of them run in one batched
 matrix product, in training (torch) and when acting (numpy copies of the same weights: for one
 observation numpy's per-call overhead is about half of torch's, and the whole step, features to
 uncertainty, stays well under 0.1 ms; ``remove-nav bench policy`` measures it).
 
-One policy file (``torch.save`` of plain values and tensors only, so it loads with
-``weights_only=True``) holds everything needed to act: see :data:`REQUIRED_KEYS`.
+One policy file holds everything needed to act; :mod:`remove_nav.core.checkpoint` defines it.
 """
 
 import dataclasses
 import math
 import os
 import pathlib
-import pickle
-import re
-import warnings
-from typing import Callable, Mapping, Optional, Sequence, Tuple, Union
+from typing import Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import torch
 from torch import nn
-from torch.nn import functional
 
-import remove_nav
+from remove_nav.core import checkpoint
 from remove_nav.core.actions import ActionSet
 from remove_nav.core.features import PCAFeaturizer
 from remove_nav.core.settings import ConfigError, Settings, setting
-from remove_nav.core.uncertainty import auroc, decompose
-
-FORMAT = 'remove_nav/policy'
-FORMAT_VERSION = 1
-REQUIRED_KEYS = ('format', 'format_version', 'config', 'architecture', 'state_dict',
-                 'featurizer', 'action_set', 'manifest')
-"""Top-level keys of a policy file: a format marker and version, the :class:`PolicyConfig`
-mapping, the network shape (members, input_dim, hidden, output_dim), the stacked weights and
-input normalisation (a state dict), the PCA featurizer state, the action set mapping, and the
-manifest (dataset, seeds, training metrics, package version)."""
-
-MANIFEST_KEYS = ('package_version', 'torch_version', 'seeds', 'training')
-"""Manifest entries :meth:`EnsemblePolicy.train` fills in; the caller adds the rest (dataset,
-creation time, command line)."""
+from remove_nav.core.uncertainty import decompose
 
 DEFAULT_MODEL = pathlib.Path(__file__).resolve().parents[1] / 'models' / 'husky_policy.pt'
 _TRANSFORM_CHUNK = 4096
-_MIN_INPUT_STD = 1e-6
 
 
 class PolicyFileError(ValueError):
@@ -232,153 +214,11 @@ class BatchPrediction:
     total: np.ndarray
 
 
-@dataclasses.dataclass(frozen=True)
-class TrainingReport:
-    """
-    What a training run did and how well it went; also stored in the policy manifest.
-
-    Accuracies are fractions of demonstration actions reproduced (argmax); validation values
-    are None when ``val_fraction`` is 0.
-    """
-
-    split: str
-    n_train: int
-    n_val: int
-    train_episodes: int
-    val_episodes: int
-    action_counts: Mapping[str, int]
-    member_train_accuracy: Tuple[float, ...]
-    ensemble_train_accuracy: float
-    member_val_accuracy: Optional[Tuple[float, ...]]
-    ensemble_val_accuracy: Optional[float]
-    val_epistemic_median: Optional[float]
-    loss_history: Tuple[float, ...]
-
-    def to_mapping(self) -> dict:
-        out = dataclasses.asdict(self)
-        for key, value in out.items():
-            if isinstance(value, tuple):
-                out[key] = list(value)
-        out['action_counts'] = dict(self.action_counts)
-        return out
-
-
-def _to_file_value(value, where):
-    """numpy arrays -> tensors, numpy scalars -> python, recursively; else TypeError."""
-    if isinstance(value, np.ndarray):
-        if value.dtype == object or value.dtype.kind in 'USV':
-            raise TypeError(f'{where}: arrays of dtype {value.dtype} cannot be stored')
-        return torch.from_numpy(np.ascontiguousarray(value).copy())
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, torch.Tensor):
-        return value.detach().cpu().clone()
-    if isinstance(value, Mapping):
-        return {k: _to_file_value(v, f'{where}.{k}') for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return type(value)(_to_file_value(v, f'{where}[{i}]') for i, v in enumerate(value))
-    # Subclasses (torch.__version__ is a str subclass) would be pickled by class and refused
-    # by weights_only loading, so store the plain type.
-    for plain in (bool, int, float, str):
-        if isinstance(value, plain):
-            return plain(value)
-    if value is None:
-        return None
-    raise TypeError(f'{where}: {type(value).__name__} cannot be stored in a policy file; use '
-                    f'plain python values and numpy arrays')
-
-
-def _from_file_value(value):
-    """The inverse of :func:`_to_file_value` for the featurizer state: tensors -> numpy."""
-    if isinstance(value, torch.Tensor):
-        return value.numpy()
-    if isinstance(value, Mapping):
-        return {k: _from_file_value(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return type(value)(_from_file_value(v) for v in value)
-    return value
-
-
-def _check_state_dict(state: Mapping, expected: Mapping):
-    """Raise ValueError naming missing, unexpected and wrongly shaped tensors."""
-    problems = []
-    missing = sorted(set(expected) - set(state))
-    unexpected = sorted(set(state) - set(expected))
-    if missing:
-        problems.append(f'missing {missing}')
-    if unexpected:
-        problems.append(f'unexpected {unexpected}')
-    for key in sorted(set(state) & set(expected)):
-        value = state[key]
-        if not isinstance(value, torch.Tensor):
-            problems.append(f'{key} is a {type(value).__name__}, not a tensor')
-        elif tuple(value.shape) != tuple(expected[key].shape):
-            problems.append(f'{key} has shape {tuple(value.shape)}, the architecture needs '
-                            f'{tuple(expected[key].shape)}')
-    if problems:
-        raise ValueError('; '.join(problems))
-
-
-def _load_failure(path: pathlib.Path, exc: BaseException) -> str:
-    """Why ``torch.load`` could not read ``path``, in a few words."""
-    try:
-        with open(path, 'rb') as f:
-            head = f.read(4)
-    except OSError as err:
-        return f'cannot read it: {err.strerror}'
-    if not head:
-        return 'the file is empty'
-    if isinstance(exc, pickle.UnpicklingError):
-        text = str(exc)
-        found = re.search(r'Unsupported global: GLOBAL (\S+)', text)
-        if found:
-            return (f'it needs {found.group(1)} to load, which weights_only loading refuses: '
-                    f'only tensors and plain values are allowed')
-        found = re.search(r'WeightsUnpickler error:\s*(.+?)(?:\n\n|$)', text, re.S)
-        detail = found.group(1).strip() if found else _short(exc)
-        return f'not a torch file of tensors and plain values: {detail}'
-    if head.startswith(b'PK'):
-        return f'corrupt or truncated torch file: {_short(exc).split(". ")[0]}'
-    return 'not a torch file: it is neither a torch zip archive nor a pickle'
-
-
-def _short(exc: BaseException) -> str:
-    text = ' '.join(str(exc).split()) or type(exc).__name__
-    return text if len(text) <= 200 else text[:197] + '...'
-
-
 def _softmax(logits: np.ndarray) -> np.ndarray:
     z = logits - logits.max(axis=-1, keepdims=True)
     np.exp(z, out=z)
     z /= z.sum(axis=-1, keepdims=True)
     return z
-
-
-def _split_by_episode(n, episode_ids, val_fraction, seed):
-    """
-    Hold out whole episodes (or, without episode ids, samples) for validation.
-
-    :return: ``(val, split, train_episodes, val_episodes)``: a ``(N,)`` bool mask of the
-        validation samples, ``'episode'``, ``'sample'`` or ``'none'``, and episode counts
-        (0 when unknown).
-    """
-    rng = np.random.default_rng(seed)
-    if val_fraction == 0.0:
-        episodes = 0 if episode_ids is None else len(np.unique(episode_ids))
-        return np.zeros(n, dtype=bool), 'none', episodes, 0
-    if episode_ids is None:
-        val = np.zeros(n, dtype=bool)
-        val[rng.permutation(n)[:max(1, int(round(val_fraction * n)))]] = True
-        return val, 'sample', 0, 0
-    episodes = np.unique(episode_ids)
-    if len(episodes) < 2:
-        raise ValueError(f'need at least 2 episodes to hold some out for validation, got '
-                         f'{len(episodes)}; record more episodes, set val_fraction=0, or pass '
-                         f'episode_ids=None to split by sample (optimistic: neighbouring '
-                         f'samples of an episode are near copies)')
-    n_val = min(len(episodes) - 1, max(1, int(round(val_fraction * len(episodes)))))
-    held_out = rng.permutation(episodes)[:n_val]
-    return np.isin(episode_ids, held_out), 'episode', len(episodes) - n_val, n_val
 
 
 class EnsemblePolicy:
@@ -590,142 +430,23 @@ class EnsemblePolicy:
         mean = np.where(self._choosable, probs.mean(axis=1), -1.0)
         return BatchPrediction(mean.argmax(axis=-1), probs, epistemic, aleatoric, total)
 
-    # -- training ----------------------------------------------------------------------------
-
-    @classmethod
-    def train(cls, maps: np.ndarray, goal_distances: np.ndarray, actions: np.ndarray,
-              action_set: ActionSet, config: Optional[PolicyConfig] = None,
-              episode_ids: Optional[np.ndarray] = None,
-              progress: Union[bool, Callable[[int, int, dict], None]] = False,
-              manifest: Optional[Mapping] = None) -> Tuple['EnsemblePolicy', TrainingReport]:
-        """
-        Behaviour cloning: fit the featurizer and the K members on demonstrations.
-
-        The train/validation split holds out whole episodes, so validation never sees a
-        near-copy of a training sample. The PCA featurizer is fitted on the training maps only.
-
-        :param maps: ``(N, L, L)`` float32 cost maps, the observation at each step.
-        :param goal_distances: ``(N,)`` distance to the goal at each step [m].
-        :param actions: ``(N,)`` expert action per step: indices into ``action_set`` or names.
-        :param action_set: the actions to classify over.
-        :param config: ensemble shape and training settings; defaults when None.
-        :param episode_ids: ``(N,)`` episode of each step; None splits by sample instead.
-        :param progress: True for a tqdm bar; or a callable ``progress(epoch, epochs, info)``
-            called after each epoch with ``info = {'loss': mean cross entropy}``.
-        :param manifest: plain values to record with the policy (dataset description, creation
-            time, command line); keys must not clash with those training fills in.
-        :return: the trained policy and a :class:`TrainingReport`.
-        :raises ValueError: on inconsistent lengths, unknown actions or too few episodes.
-        """
-        config = config or PolicyConfig()
-        maps = np.asarray(maps, dtype=np.float32)
-        goal_distances = np.asarray(goal_distances, dtype=np.float32)
-        labels = cls._labels(actions, action_set)
-        n = len(maps)
-        if maps.ndim != 3:
-            raise ValueError(f'maps must be (N, L, L), got shape {maps.shape}')
-        if goal_distances.shape != (n,) or labels.shape != (n,):
-            raise ValueError(f'maps, goal_distances and actions must have the same length N; '
-                             f'got {n}, {goal_distances.shape}, {labels.shape}')
-        if episode_ids is not None:
-            episode_ids = np.asarray(episode_ids)
-            if episode_ids.shape != (n,):
-                raise ValueError(f'episode_ids must have shape ({n},), got {episode_ids.shape}')
-        clash = sorted(set(manifest or {}) & set(MANIFEST_KEYS))
-        if clash:
-            raise ValueError(f'manifest keys {clash} are filled in by training; rename them')
-        val, split, n_train_ep, n_val_ep = _split_by_episode(n, episode_ids,
-                                                             config.val_fraction, config.seed)
-        train = ~val
-        if train.sum() <= config.components:
-            raise ValueError(f'{int(train.sum())} training samples cannot fit '
-                             f'{config.components} PCA components; record more demonstrations')
-
-        featurizer = PCAFeaturizer(k=config.components).fit(maps[train], goal_distances[train])
-        policy = cls(featurizer, action_set, config)
-        obs_train = policy.featurize_batch(maps[train], goal_distances[train])
-        obs_val = policy.featurize_batch(maps[val], goal_distances[val])
-        y_train, y_val = labels[train], labels[val]
-
-        net = policy.network
-        with torch.no_grad():
-            net.input_mean.copy_(torch.from_numpy(obs_train.mean(axis=0)))
-            std = obs_train.std(axis=0)
-            # Like the featurizer: a constant column is only centred, never blown up.
-            safe_std = np.where(std < _MIN_INPUT_STD, 1.0, std).astype(np.float32)
-            standard = (obs_train - obs_train.mean(axis=0)) / safe_std
-            net.input_low.copy_(torch.from_numpy(standard.min(axis=0)))
-            net.input_high.copy_(torch.from_numpy(standard.max(axis=0)))
-            net.input_std.copy_(torch.from_numpy(np.where(std < _MIN_INPUT_STD, 1.0, std)
-                                                 .astype(np.float32)))
-        losses = _fit(net, obs_train, y_train, config, progress)
-        policy.refresh()
-
-        def accuracies(obs, y):
-            if len(obs) == 0:
-                return None, None, None
-            pred = policy.predict(obs)
-            members = tuple(float(a) for a in (pred.probs.argmax(axis=-1) == y[:, None])
-                            .mean(axis=0))
-            return members, float((pred.indices == y).mean()), float(np.median(pred.epistemic))
-
-        member_train, ensemble_train, _ = accuracies(obs_train, y_train)
-        member_val, ensemble_val, val_epistemic = accuracies(obs_val, y_val)
-        counts = np.bincount(y_train, minlength=len(action_set))
-        report = TrainingReport(
-            split=split, n_train=int(train.sum()), n_val=int(val.sum()),
-            train_episodes=n_train_ep, val_episodes=n_val_ep,
-            action_counts={name: int(c) for name, c in zip(action_set.names, counts)},
-            member_train_accuracy=member_train, ensemble_train_accuracy=ensemble_train,
-            member_val_accuracy=member_val, ensemble_val_accuracy=ensemble_val,
-            val_epistemic_median=val_epistemic, loss_history=tuple(losses))
-        computed = {
-            'package_version': remove_nav.__version__,
-            'torch_version': str(torch.__version__),
-            'seeds': {'split': config.seed,
-                      'members': [config.seed + m for m in range(config.members)]},
-            'training': report.to_mapping(),
-        }
-        policy.manifest = {**dict(manifest or {}), **computed}
-        return policy, report
-
-    @staticmethod
-    def _labels(actions, action_set: ActionSet) -> np.ndarray:
-        actions = np.asarray(actions)
-        if actions.dtype.kind in 'USO':
-            unknown = sorted(set(actions.tolist()) - set(action_set.names))
-            if unknown:
-                raise ValueError(f'actions {unknown} are not in the {action_set.name} action '
-                                 f'set {list(action_set.names)}')
-            lookup = {name: i for i, name in enumerate(action_set.names)}
-            return np.array([lookup[a] for a in actions.tolist()], dtype=np.int64)
-        if actions.dtype.kind not in 'iu':
-            raise ValueError(f'actions must be integer indices or names, got dtype '
-                             f'{actions.dtype}')
-        if actions.size and (actions.min() < 0 or actions.max() >= len(action_set)):
-            raise ValueError(f'action indices must be in [0, {len(action_set) - 1}] for the '
-                             f'{action_set.name} action set, got [{actions.min()}, '
-                             f'{actions.max()}]')
-        return actions.astype(np.int64)
-
     # -- files -------------------------------------------------------------------------------
 
     def to_checkpoint(self) -> dict:
-        """The policy file's content: plain python values and tensors (:data:`REQUIRED_KEYS`)."""
-        return {
-            'format': FORMAT,
-            'format_version': FORMAT_VERSION,
-            'config': _to_file_value(self.config.to_mapping(), 'config'),
-            'architecture': {'members': self.members, 'input_dim': self.network.dims[0],
-                             'hidden': list(self.network.dims[1:-1]),
-                             'output_dim': self.network.dims[-1],
-                             'prior_scale': self.network.prior_scale},
-            'state_dict': {k: v.detach().cpu().clone()
-                           for k, v in self.network.state_dict().items()},
-            'featurizer': _to_file_value(self.featurizer.to_state(), 'featurizer'),
-            'action_set': _to_file_value(self.action_set.to_mapping(), 'action_set'),
-            'manifest': _to_file_value(self.manifest, 'manifest'),
-        }
+        """
+        The policy file's content: plain python values and tensors
+        (:data:`~remove_nav.core.checkpoint.REQUIRED_KEYS`).
+        """
+        return checkpoint.pack(
+            config=self.config.to_mapping(),
+            architecture={'members': self.members, 'input_dim': self.network.dims[0],
+                          'hidden': list(self.network.dims[1:-1]),
+                          'output_dim': self.network.dims[-1],
+                          'prior_scale': self.network.prior_scale},
+            state_dict=self.network.state_dict(),
+            featurizer=self.featurizer.to_state(),
+            action_set=self.action_set.to_mapping(),
+            manifest=self.manifest)
 
     def save(self, path: Union[str, os.PathLike], manifest: Optional[Mapping] = None
              ) -> pathlib.Path:
@@ -739,12 +460,7 @@ class EnsemblePolicy:
         """
         if manifest:
             self.manifest = {**self.manifest, **manifest}
-        path = pathlib.Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + '.tmp')
-        torch.save(self.to_checkpoint(), tmp)
-        os.replace(tmp, path)
-        return path
+        return checkpoint.write(self.to_checkpoint(), path)
 
     @classmethod
     def load(cls, path: Union[str, os.PathLike]) -> 'EnsemblePolicy':
@@ -756,17 +472,10 @@ class EnsemblePolicy:
             missing keys (named in the message).
         """
         path = pathlib.Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f'no policy file at {path}')
         try:
-            with warnings.catch_warnings():
-                # A plain pickle (not a torch file) draws a protocol warning before the error
-                # this raises anyway.
-                warnings.filterwarnings('ignore', message='Detected pickle protocol')
-                data = torch.load(path, map_location='cpu', weights_only=True)
-        except Exception as exc:  # torch raises many types for files it cannot read
-            raise PolicyFileError(f'not a remove_nav policy file: {path} '
-                                  f'({_load_failure(path, exc)})') from None
+            data = checkpoint.read(path)
+        except checkpoint.CheckpointError as exc:
+            raise PolicyFileError(str(exc)) from None
         return cls.from_checkpoint(data, str(path))
 
     @classmethod
@@ -791,29 +500,14 @@ class EnsemblePolicy:
         :param source: the file it came from, for error messages.
         :raises PolicyFileError: naming the source and what is wrong.
         """
-        if not isinstance(data, Mapping):
-            raise PolicyFileError(f'not a remove_nav policy file: {source} (it holds a '
-                                  f'{type(data).__name__}, not a policy dict)')
-        if data.get('format') != FORMAT:
-            keys = sorted(map(str, data))[:10]
-            raise PolicyFileError(f'not a remove_nav policy file: {source} (no '
-                                  f'"format": "{FORMAT}" marker; top-level keys {keys})')
-        version = data.get('format_version')
-        if not isinstance(version, int) or isinstance(version, bool) or version < 1:
-            raise PolicyFileError(f'not a remove_nav policy file: {source} (bad format_version '
-                                  f'{version!r})')
-        if version > FORMAT_VERSION:
-            raise PolicyFileError(f'{source}: policy file format version {version} is newer '
-                                  f'than this remove_nav {remove_nav.__version__} reads '
-                                  f'({FORMAT_VERSION}); upgrade remove_nav')
-        missing = [k for k in REQUIRED_KEYS if k not in data]
-        if missing:
-            raise PolicyFileError(f'incomplete remove_nav policy file: {source} (missing '
-                                  f'key(s) {missing})')
+        try:
+            checkpoint.check_format(data, source)
+        except checkpoint.CheckpointError as exc:
+            raise PolicyFileError(str(exc)) from None
 
         def bad(part, exc):
             return PolicyFileError(f'unusable remove_nav policy file: {source} ({part}: '
-                                   f'{_short(exc)})')
+                                   f'{checkpoint.one_line(exc)})')
 
         try:
             config = PolicyConfig.from_mapping(data['config'], 'config')
@@ -824,7 +518,7 @@ class EnsemblePolicy:
         except ConfigError as exc:
             raise bad('action_set', exc) from None
         try:
-            featurizer = PCAFeaturizer.from_state(_from_file_value(data['featurizer']))
+            featurizer = PCAFeaturizer.from_state(checkpoint.from_file_value(data['featurizer']))
         except Exception as exc:  # the featurizer's own validation may raise anything
             raise bad('featurizer', exc) from None
         arch = data['architecture']
@@ -835,7 +529,7 @@ class EnsemblePolicy:
             state = data['state_dict']
             if not isinstance(state, Mapping):
                 raise TypeError(f'state_dict is a {type(state).__name__}, not a mapping')
-            _check_state_dict(state, network.state_dict())
+            checkpoint.check_state_dict(state, network.state_dict())
             network.load_state_dict(dict(state), strict=True)
         except (KeyError, TypeError, ValueError, RuntimeError) as exc:
             raise bad('architecture/state_dict', exc) from None
@@ -845,99 +539,11 @@ class EnsemblePolicy:
         if not isinstance(manifest, Mapping):
             raise bad('manifest', TypeError(f'a {type(manifest).__name__}, not a mapping'))
         try:
-            return cls(featurizer, action_set, config, network, _from_file_value(manifest))
+            return cls(featurizer, action_set, config, network,
+                       checkpoint.from_file_value(manifest))
         except ValueError as exc:
             raise bad('consistency', exc) from None
 
 
-def _fit(net: EnsembleMLP, obs: np.ndarray, labels: np.ndarray, config: PolicyConfig,
-         progress) -> list:
-    """
-    Train all members at once; member m sees only its own bootstrap sample and shuffles.
-
-    The loss is the sum of the members' mean cross entropies, and AdamW works elementwise, so
-    each member's update is exactly what it would be if it were trained alone.
-
-    :return: mean cross entropy per epoch [nats].
-    """
-    n = len(obs)
-    k = net.members
-    rngs = [np.random.default_rng(config.seed + m) for m in range(k)]
-    if config.bootstrap:
-        samples = [rng.integers(0, n, size=n) for rng in rngs]
-    else:
-        samples = [np.arange(n) for _ in rngs]
-    x_all = torch.from_numpy(np.ascontiguousarray(obs, dtype=np.float32))
-    y_all = torch.from_numpy(labels.astype(np.int64))
-    batch = min(config.batch_size, n)
-    optimiser = torch.optim.AdamW(net.parameters(), lr=config.learning_rate,
-                                  weight_decay=config.weight_decay)
-    bar = None
-    if progress is True:
-        from tqdm.auto import tqdm
-        bar = tqdm(total=config.epochs, desc=f'training {k} members', unit='epoch')
-    callback = progress if callable(progress) else None
-    history = []
-    net.train()
-    try:
-        for epoch in range(config.epochs):
-            order = torch.from_numpy(np.stack([s[rng.permutation(n)]
-                                               for s, rng in zip(samples, rngs)]))
-            total, steps = 0.0, 0
-            for start in range(0, n, batch):
-                idx = order[:, start:start + batch]
-                logits = net(x_all[idx])
-                loss = functional.cross_entropy(logits.reshape(-1, logits.shape[-1]),
-                                                y_all[idx].reshape(-1)) * k
-                optimiser.zero_grad(set_to_none=True)
-                loss.backward()
-                optimiser.step()
-                total += float(loss.detach()) / k
-                steps += 1
-            history.append(total / steps)
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix(loss=f'{history[-1]:.4f}')
-            if callback is not None:
-                callback(epoch + 1, config.epochs, {'loss': history[-1]})
-    finally:
-        net.eval()
-        if bar is not None:
-            bar.close()
-    return history
-
-
-def calibration_summary(policy: EnsemblePolicy, free_obs: np.ndarray,
-                        novel_obs: np.ndarray) -> dict:
-    """
-    How well epistemic uncertainty tells novel obstacles from familiar, obstacle-free views.
-
-    :param free_obs: ``(N, k + 1)`` held-out obstacle-free observations.
-    :param novel_obs: ``(M, k + 1)`` observations with a novel obstacle near the robot.
-    :return: plain dict: counts, median (and free p95) epistemic on each [nats],
-        ``ratio_of_medians`` (novel / free; inf when the free median is 0), ``auroc``
-        (epistemic, novel = positive), and for comparison ``auroc_total`` of the predictive
-        entropy, which also rises where several actions are fine.
-    :raises ValueError: when either set is empty.
-    """
-    if len(free_obs) == 0 or len(novel_obs) == 0:
-        raise ValueError(f'calibration needs both sets, got {len(free_obs)} free and '
-                         f'{len(novel_obs)} novel observations')
-    free = policy.predict(free_obs)
-    novel = policy.predict(novel_obs)
-    free_median = float(np.median(free.epistemic))
-    novel_median = float(np.median(novel.epistemic))
-    return {
-        'n_free': int(len(free_obs)),
-        'n_novel': int(len(novel_obs)),
-        'free_median_epistemic': free_median,
-        'free_p95_epistemic': float(np.percentile(free.epistemic, 95)),
-        'novel_median_epistemic': novel_median,
-        'ratio_of_medians': novel_median / free_median if free_median > 0 else math.inf,
-        'auroc': auroc(free.epistemic, novel.epistemic),
-        'auroc_total': auroc(free.total, novel.total),
-    }
-
-
 __all__ = ['ActOutput', 'BatchPrediction', 'DEFAULT_MODEL', 'EnsembleMLP', 'EnsemblePolicy',
-           'PolicyConfig', 'PolicyFileError', 'TrainingReport', 'calibration_summary']
+           'PolicyConfig', 'PolicyFileError']

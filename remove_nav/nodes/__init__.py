@@ -5,6 +5,22 @@ import signal
 from remove_nav.core.settings import ConfigError
 
 
+class Reasons:
+    """Log each distinct problem once, and again only after it went away and came back."""
+
+    def __init__(self, logger):
+        self._logger = logger
+        self._active = set()
+
+    def warn(self, key, text):
+        if key not in self._active:
+            self._active.add(key)
+            self._logger.warn(text)
+
+    def clear(self, *keys):
+        self._active.difference_update(keys or set(self._active))
+
+
 def run_node(factory, name, args=None, startup_errors=()):
     """
     The Jazzy ``main`` of one node: init, build, spin until Ctrl-C or shutdown, clean up.

@@ -9,7 +9,6 @@ produces no map, so the policy, seeing no fresh map, stops the robot.
 """
 
 import dataclasses
-import math
 
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
@@ -20,8 +19,9 @@ from sensor_msgs.msg import LaserScan
 from remove_nav import conversions
 from remove_nav.core.costmap import (CostmapBuilder, CostmapConfig, costmap_to_occupancy_values,
                                      map_origin, ScanError)
+from remove_nav.core.protocol import Topic
 from remove_nav.core.settings import setting, Settings
-from remove_nav.nodes import run_node
+from remove_nav.nodes import Reasons, run_node
 from remove_nav.params import declare_settings
 
 
@@ -50,34 +50,6 @@ class CostmapNodeConfig(Settings):
         return self.laser_x, self.laser_y, self.laser_yaw
 
 
-def goal_from_msg(msg: PoseStamped, odom_frame: str):
-    """``(x, y)`` of a goal, or a ValueError naming what is wrong with it (frame, NaN)."""
-    frame = msg.header.frame_id.lstrip('/')
-    if frame not in ('', odom_frame):
-        raise ValueError(f'goal_pose is in frame {frame!r} but must be in {odom_frame!r} '
-                         '(no TF lookup here): publish the goal in the odometry frame')
-    goal = conversions.pose_stamped_xy(msg)
-    if not all(math.isfinite(g) for g in goal):
-        raise ValueError(f'goal_pose is not finite: {goal}')
-    return goal
-
-
-class Reasons:
-    """Log each distinct problem once, and again only after it went away and came back."""
-
-    def __init__(self, logger):
-        self._logger = logger
-        self._active = set()
-
-    def warn(self, key, text):
-        if key not in self._active:
-            self._active.add(key)
-            self._logger.warn(text)
-
-    def clear(self, *keys):
-        self._active.difference_update(keys or set(self._active))
-
-
 class CostmapBuilderNode(Node):
     """Scans in, cost maps out; the work is :class:`~remove_nav.core.costmap.CostmapBuilder`."""
 
@@ -90,13 +62,13 @@ class CostmapBuilderNode(Node):
         self._goal = None
         self.maps_published = 0
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.publisher = self.create_publisher(OccupancyGrid, 'remove/costmap', 10)
-        self.create_subscription(LaserScan, 'scan', self._on_scan, qos_profile_sensor_data)
-        self.create_subscription(Odometry, 'odom', self._on_odom, 10)
+        self.publisher = self.create_publisher(OccupancyGrid, Topic.COSTMAP, 10)
+        self.create_subscription(LaserScan, Topic.SCAN, self._on_scan, qos_profile_sensor_data)
+        self.create_subscription(Odometry, Topic.ODOM, self._on_odom, 10)
         # A latched goal (the simulator, a late start) and a plain one (RViz, `ros2 topic
         # pub`): a transient-local reader never matches a volatile writer, so take both.
-        self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, latched)
-        self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, 10)
+        self.create_subscription(PoseStamped, Topic.GOAL, self._on_goal, latched)
+        self.create_subscription(PoseStamped, Topic.GOAL, self._on_goal, 10)
 
     def _on_odom(self, msg):
         pose, _ = conversions.odometry_pose(msg)
@@ -104,7 +76,7 @@ class CostmapBuilderNode(Node):
 
     def _on_goal(self, msg):
         try:
-            self._goal = goal_from_msg(msg, self.config.odom_frame)
+            self._goal = conversions.goal_from_msg(msg, self.config.odom_frame)
             self.reasons.clear('goal')
         except ValueError as exc:
             self.reasons.warn('goal', f'goal ignored: {exc}')

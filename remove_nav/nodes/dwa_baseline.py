@@ -26,12 +26,13 @@ from remove_nav.core.costmap import check_scan, ScanError
 from remove_nav.core.dwa import DWAConfig, DWAPlanner, scan_points
 from remove_nav.core.safety import velocity_limit
 from remove_nav.core.settings import setting, Settings
-from remove_nav.nodes import run_node
-from remove_nav.nodes.costmap_builder import goal_from_msg, Reasons
-from remove_nav.nodes.policy import GOAL_REACHED, IDLE, NAVIGATING, STATE_SCHEMA
+from remove_nav.core.protocol import Mode, state_payload, Topic
+from remove_nav.nodes import Reasons, run_node
 from remove_nav.params import declare_settings
 
 BLOCKED = 'BLOCKED'
+"""DWA's own mode: no admissible arc."""
+IDLE, NAVIGATING, GOAL_REACHED = Mode.IDLE, Mode.NAVIGATING, Mode.GOAL_REACHED
 
 
 @dataclasses.dataclass(frozen=True)
@@ -72,12 +73,12 @@ class DWABaselineNode(Node):
         self.last_command = (0.0, 0.0)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.cmd_pub = self.create_publisher(conversions.velocity_type(cfg.cmd_vel_stamped),
-                                             'cmd_vel', 10)
-        self.state_pub = self.create_publisher(String, 'remove/state', latched)
-        self.create_subscription(LaserScan, 'scan', self._on_scan, qos_profile_sensor_data)
-        self.create_subscription(Odometry, 'odom', self._on_odom, 10)
-        self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, latched)
-        self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, 10)
+                                             Topic.CMD_VEL, 10)
+        self.state_pub = self.create_publisher(String, Topic.STATE, latched)
+        self.create_subscription(LaserScan, Topic.SCAN, self._on_scan, qos_profile_sensor_data)
+        self.create_subscription(Odometry, Topic.ODOM, self._on_odom, 10)
+        self.create_subscription(PoseStamped, Topic.GOAL, self._on_goal, latched)
+        self.create_subscription(PoseStamped, Topic.GOAL, self._on_goal, 10)
         self.create_timer(1.0 / cfg.control_hz, self._on_tick)
         self._set_mode(IDLE, 'no goal yet')
         d = cfg.dwa
@@ -94,10 +95,8 @@ class DWABaselineNode(Node):
         self.get_logger().info(f'{self.mode or "start"} -> {mode}'
                                + (f': {reason}' if reason else ''))
         self.mode, self.mode_reason, self.mode_since = mode, reason, self.now()
-        payload = {'schema': STATE_SCHEMA, 'mode': mode, 'since': self.mode_since,
-                   'reason': reason, 'planner': 'dwa'}
-        if self._goal is not None:
-            payload['goal'] = {'x': self._goal[0], 'y': self._goal[1]}
+        payload = dict(state_payload(mode, self.mode_since, reason, self._goal),
+                       planner='dwa')
         self.state_pub.publish(conversions.json_msg(payload))
 
     def _send(self, v, omega):
@@ -116,7 +115,7 @@ class DWABaselineNode(Node):
 
     def _on_goal(self, msg):
         try:
-            goal = goal_from_msg(msg, self.config.odom_frame)
+            goal = conversions.goal_from_msg(msg, self.config.odom_frame)
         except ValueError as exc:
             self.reasons.warn('goal', f'goal ignored: {exc}')
             return

@@ -25,13 +25,12 @@ from std_msgs.msg import String
 from remove_nav import conversions
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.language import Translator, TranslatorSettings
+from remove_nav.core import protocol
+from remove_nav.core.protocol import HELP_REQUEST_SCHEMA, Topic
 from remove_nav.core.settings import setting, Settings
 from remove_nav.nodes import run_node
 from remove_nav.params import declare_settings
 
-SEQUENCE_SCHEMA = 'remove/action_sequence/v1'
-FEEDBACK_SCHEMA = 'remove/feedback/v1'
-HELP_SCHEMA = 'remove/help_request/v1'
 YES = re.compile(r"^\s*(yes|y|yeah|yep|ok|okay|confirm(ed)?|go ahead|do it|execute|correct|"
                  r"that'?s right|yes please)[\s.!]*$", re.IGNORECASE)
 RESUME = re.compile(r'^\s*(resume|continue|carry on|go on|move on|you can go( now)?|'
@@ -69,10 +68,10 @@ class LanguageFeedbackNode(Node):
         self._said_llm_state = None
         self._lock = threading.Lock()
         self._queue = queue.Queue(maxsize=cfg.queue_size)
-        self.sequence_pub = self.create_publisher(String, 'remove/action_sequence', 10)
-        self.feedback_pub = self.create_publisher(String, 'remove/feedback', 10)
-        self.create_subscription(String, 'remove/instruction', self._on_instruction, 100)
-        self.create_subscription(String, 'remove/help_request', self._on_help, 10)
+        self.sequence_pub = self.create_publisher(String, Topic.ACTION_SEQUENCE, 10)
+        self.feedback_pub = self.create_publisher(String, Topic.FEEDBACK, 10)
+        self.create_subscription(String, Topic.INSTRUCTION, self._on_instruction, 100)
+        self.create_subscription(String, Topic.HELP_REQUEST, self._on_help, 10)
         self._worker = threading.Thread(target=self._work, name='language-llm', daemon=True)
         self._worker.start()
         self.create_timer(1.0, self._report_llm_state)
@@ -84,10 +83,8 @@ class LanguageFeedbackNode(Node):
 
     # --- outputs -------------------------------------------------------------------------
     def _feedback(self, status, text, message, **extra):
-        payload = {'schema': FEEDBACK_SCHEMA, 'stamp': self.now(), 'status': status,
-                   'instruction': text[:500], 'message': message}
-        payload.update(extra)
-        self.feedback_pub.publish(conversions.json_msg(payload))
+        self.feedback_pub.publish(conversions.json_msg(
+            protocol.feedback(self.now(), status, text, message, **extra)))
         # rclpy wants one severity per call site.
         if status == 'rejected':
             self.get_logger().warn(f'rejected: {text[:80]!r}: {message}')
@@ -95,11 +92,9 @@ class LanguageFeedbackNode(Node):
             self.get_logger().info(f'{status}: {text[:80]!r}: {message}')
 
     def _send(self, command, text, steps=(), source='parser'):
-        payload = {'schema': SEQUENCE_SCHEMA, 'stamp': self.now(), 'command': command,
-                   'steps': list(steps), 'source': source, 'instruction': text[:500]}
-        if self._help is not None:
-            payload['in_reply_to'] = self._help.get('stamp')
-        self.sequence_pub.publish(conversions.json_msg(payload))
+        self.sequence_pub.publish(conversions.json_msg(protocol.action_sequence(
+            self.now(), command, steps, source, text,
+            self._help.get('stamp') if self._help is not None else None)))
         self.sequences_sent += 1
 
     def _report_llm_state(self):
@@ -119,7 +114,7 @@ class LanguageFeedbackNode(Node):
     # --- inputs --------------------------------------------------------------------------
     def _on_help(self, msg):
         try:
-            self._help = conversions.parse_json_msg(msg, HELP_SCHEMA)
+            self._help = conversions.parse_json_msg(msg, HELP_REQUEST_SCHEMA)
         except ValueError as exc:
             self.get_logger().warn(f'help request ignored: {exc}')
 

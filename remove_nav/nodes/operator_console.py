@@ -18,6 +18,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import String
 
+from remove_nav.core.protocol import Topic
+
 
 def render(kind: str, payload: dict) -> str:
     """One line for the operator from a help request, feedback or state payload."""
@@ -38,12 +40,12 @@ class OperatorConsoleNode(Node):
         super().__init__('operator_console', **kwargs)
         self.out = out
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.pub = self.create_publisher(String, 'remove/instruction', 10)
-        self.create_subscription(String, 'remove/help_request',
+        self.pub = self.create_publisher(String, Topic.INSTRUCTION, 10)
+        self.create_subscription(String, Topic.HELP_REQUEST,
                                  lambda m: self._show('help', m), 10)
-        self.create_subscription(String, 'remove/feedback', lambda m: self._show('feedback', m),
+        self.create_subscription(String, Topic.FEEDBACK, lambda m: self._show('feedback', m),
                                  10)
-        self.create_subscription(String, 'remove/state', lambda m: self._show('state', m),
+        self.create_subscription(String, Topic.STATE, lambda m: self._show('state', m),
                                  latched)
 
     def _show(self, kind, msg):

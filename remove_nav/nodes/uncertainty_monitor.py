@@ -6,9 +6,8 @@ Subscribes ``remove/uncertainty`` (x = epistemic, nats), ``remove/state`` (trans
 ``odom`` (for the pose in the request); publishes ``remove/help_request`` (JSON, schema
 ``remove/help_request/v1``) and ``remove/changepoint`` (``Vector3Stamped``: x the posterior
 probability of a recent changepoint, y and z the regime means before and after it [nats]), for
-plots. The detector is fed only while the policy is NAVIGATING; it starts afresh, with a
-hold-off, when the robot returns to NAVIGATING after carrying out feedback, so the obstacle it
-was just helped past does not trigger again at once.
+plots. When to feed, reset and hold off the detector is :class:`~remove_nav.core.monitor.
+HelpMonitor`'s.
 """
 
 import dataclasses
@@ -21,54 +20,23 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import String
 
 from remove_nav import conversions
-from remove_nav.core.changepoint import ChangepointConfig, OnlineChangepointDetector
-from remove_nav.core.settings import setting, Settings
-from remove_nav.nodes.costmap_builder import Reasons
-from remove_nav.nodes import run_node
+from remove_nav.core.monitor import HelpMonitor, MonitorConfig
+from remove_nav.core.protocol import Mode, STATE_SCHEMA, Topic
+from remove_nav.core.settings import setting
+from remove_nav.nodes import Reasons, run_node
 from remove_nav.params import declare_settings
-
-HELP_SCHEMA = 'remove/help_request/v1'
-STATE_SCHEMA = 'remove/state/v1'
 
 
 @dataclasses.dataclass(frozen=True)
-class MonitorNodeConfig(Settings):
+class MonitorNodeConfig(MonitorConfig):
     """Parameters of the ``uncertainty_monitor`` node."""
 
     base_frame: str = setting('base_link', 'Frame of remove/changepoint (REP-105).',
                               read_only=True)
-    # Calibrated for the shipped policy by `remove-nav calibrate` (90 obstacle-free episodes,
-    # seeds 5000-5089): its obstacle-free level and noise, and a floor of 0.2 nats below
-    # which rises do not count (0.05 and 0.1 let 2 false requests through on the fitting
-    # half). Run it again for another policy.
-    changepoint: ChangepointConfig = setting(
-        ChangepointConfig(baseline=0.008388, baseline_scale=0.002243, eps_min=0.2,
-                          threshold=0.8),
-        'The changepoint detector.')
 
 
-def _finite(value):
-    return float(value) if value is not None and math.isfinite(value) else None
-
-
-def help_request(result, epistemic, stamp, pose=None) -> dict:
-    """The ``remove/help_request/v1`` payload for a detector result that asked for help."""
-    before, after, ratio = (_finite(result.mean_before), _finite(result.mean_after),
-                            _finite(result.ratio))
-    rise = (f'my uncertainty jumped {after / before:.0f}-fold (from {before:.3g} to '
-            f'{after:.3g} nats)' if before and after is not None else 'my uncertainty jumped')
-    payload = {
-        'schema': HELP_SCHEMA, 'stamp': stamp, 'reason': 'uncertainty rose',
-        'epistemic': _finite(epistemic),
-        'changepoint_probability': _finite(result.changepoint_probability),
-        'mean_before': before, 'mean_after': after, 'ratio': ratio,
-        'changepoint_index': result.changepoint_index,
-        'message': (f'I am not sure how to go on: {rise}, so I stopped. What should I do? For '
-                    'example "go forward 2 m" or "turn left 45 degrees, then forward 1 m".'),
-    }
-    if pose is not None:
-        payload['pose'] = {'x': pose[0], 'y': pose[1], 'yaw': pose[2]}
-    return payload
+def _finite_or_zero(value) -> float:
+    return float(value) if value is not None and math.isfinite(value) else 0.0
 
 
 class UncertaintyMonitorNode(Node):
@@ -77,18 +45,28 @@ class UncertaintyMonitorNode(Node):
     def __init__(self, **kwargs):
         super().__init__('uncertainty_monitor', **kwargs)
         self.config = declare_settings(self, MonitorNodeConfig)
-        self.detector = OnlineChangepointDetector(self.config.changepoint)
+        self.monitor = HelpMonitor(self.config)
         self.reasons = Reasons(self.get_logger())
-        self.mode = None
-        self.requests = 0
         self._pose = None
-        self._asked = False
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.help_pub = self.create_publisher(String, 'remove/help_request', 10)
-        self.cp_pub = self.create_publisher(Vector3Stamped, 'remove/changepoint', 10)
-        self.create_subscription(Vector3Stamped, 'remove/uncertainty', self._on_uncertainty, 10)
-        self.create_subscription(String, 'remove/state', self._on_state, latched)
-        self.create_subscription(Odometry, 'odom', self._on_odom, 10)
+        self.help_pub = self.create_publisher(String, Topic.HELP_REQUEST, 10)
+        self.cp_pub = self.create_publisher(Vector3Stamped, Topic.CHANGEPOINT, 10)
+        self.create_subscription(Vector3Stamped, Topic.UNCERTAINTY, self._on_uncertainty, 10)
+        self.create_subscription(String, Topic.STATE, self._on_state, latched)
+        self.create_subscription(Odometry, Topic.ODOM, self._on_odom, 10)
+
+    @property
+    def mode(self):
+        """The robot's mode as last heard on ``remove/state`` (None before)."""
+        return self.monitor.mode
+
+    @property
+    def requests(self) -> int:
+        return self.monitor.requests
+
+    @property
+    def detector(self):
+        return self.monitor.detector
 
     def _on_odom(self, msg):
         self._pose, _ = conversions.odometry_pose(msg)
@@ -96,26 +74,21 @@ class UncertaintyMonitorNode(Node):
     def _on_state(self, msg):
         try:
             state = conversions.parse_json_msg(msg, STATE_SCHEMA)
+            mode = Mode(state.get('mode'))
         except ValueError as exc:
             self.reasons.warn('state', f'state ignored: {exc}')
             return
-        mode, previous = state.get('mode'), self.mode
-        self.mode = mode
-        if mode != 'NAVIGATING' or previous == 'NAVIGATING':
-            return
-        self._asked = False
-        if previous == 'EXECUTING_FEEDBACK' or previous == 'WAITING_FOR_HELP':
-            self.detector.reset(hold_off=True)
-            self.get_logger().info('feedback done: detector reset, hold-off '
-                                   f'{self.config.changepoint.hold_off} samples')
-        else:
-            self.detector.reset(hold_off=False)
+        note = self.monitor.observe_mode(mode)
+        if note:
+            self.get_logger().info(note)
 
     def _on_uncertainty(self, msg):
-        if self.mode not in (None, 'NAVIGATING') or self._asked:
-            return
         epistemic = msg.vector.x
-        result = self.detector.update(epistemic)
+        update = self.monitor.update(epistemic, conversions.to_seconds(msg.header.stamp),
+                                     self._pose)
+        if update is None:
+            return
+        result = update.result
         if result.rejected:
             self.reasons.warn('sample', f'uncertainty sample ignored: not finite ({epistemic})')
             return
@@ -124,16 +97,12 @@ class UncertaintyMonitorNode(Node):
         cp.header = msg.header
         cp.header.frame_id = self.config.base_frame
         cp.vector.x = float(result.changepoint_probability)
-        cp.vector.y = _finite(result.mean_before) or 0.0
-        cp.vector.z = _finite(result.mean_after) or 0.0
+        cp.vector.y = _finite_or_zero(result.mean_before)
+        cp.vector.z = _finite_or_zero(result.mean_after)
         self.cp_pub.publish(cp)
-        if result.help:
-            self._asked = True
-            self.requests += 1
-            payload = help_request(result, epistemic, conversions.to_seconds(msg.header.stamp),
-                                   self._pose)
-            self.get_logger().info(f'help requested: {payload["message"]}')
-            self.help_pub.publish(conversions.json_msg(payload))
+        if update.request is not None:
+            self.get_logger().info(f'help requested: {update.request["message"]}')
+            self.help_pub.publish(conversions.json_msg(update.request))
 
 
 def main(args=None):

@@ -1,0 +1,359 @@
+"""
+THE RE-MOVE loop: who drives, when the robot stops and asks, how it carries out the answer and
+when it moves on. Every runner steps this one class: the ``policy`` node, the in-process
+episode of the benchmarks, the offline replay and the grid world (DESIGN.md section 3).
+
+Modes (:class:`~remove_nav.core.protocol.Mode`)::
+
+    IDLE               no goal yet
+    NAVIGATING         the policy acts on every control tick
+    WAITING_FOR_HELP   zero velocity until an action sequence (or an explicit resume) arrives
+    EXECUTING_FEEDBACK the step executor carries out the operator's steps, closed-loop on odometry
+    GOAL_REACHED       zero velocity until a new goal
+
+The loop never reads a clock or a topic: each call gets the time, and :meth:`RemoveLoop.step`
+gets what the robot knows (pose and its stamp, the obstacle layer and its stamp). What a robot
+*is* (its policy, its executor, its limits) comes from an embodiment:
+:class:`HuskyEmbodiment` here, the grid world's in :mod:`remove_nav.gridworld_episode`.
+
+Order within a tick, the same for every runner: goal reached, stale input, no progress, the
+policy's decision, the emergency stop. A help request of the monitor is an event
+(:meth:`RemoveLoop.on_help_request`) that acts from the next tick on, as over DDS.
+"""
+
+import dataclasses
+import math
+from typing import Any, List, Optional, Tuple
+
+from remove_nav.core import husky
+from remove_nav.core.costmap import CostmapBuilder, CostmapConfig, ScanError
+from remove_nav.core.executor import ExecutorConfig, StepExecutor
+from remove_nav.core.protocol import (EMERGENCY_STOP, Mode, NO_PROGRESS, ORIGIN_POLICY,
+                                      policy_help, republished, UNCERTAINTY_ROSE)
+from remove_nav.core.safety import obstacle_in_path, ProgressWatch, velocity_limit
+from remove_nav.core.settings import setting, Settings
+
+
+@dataclasses.dataclass(frozen=True)
+class LoopConfig(Settings):
+    """The loop's settings (the ``policy`` node's parameters)."""
+
+    control_hz: float = setting(20.0, 'Control rate [Hz] (Nav2 controller default).',
+                                low=1.0, high=200.0, read_only=True)
+    max_linear_speed: float = setting(1.0, 'No command ever exceeds this |v| [m/s].', low=0.0,
+                                      high=5.0)
+    max_angular_speed: float = setting(1.0, 'No command ever exceeds this |omega| [rad/s].',
+                                       low=0.0, high=5.0)
+    costmap_timeout_s: float = setting(0.5, 'A cost map older than this means zero velocity '
+                                       '[s].', low=0.01, high=10.0)
+    odom_timeout_s: float = setting(0.5, 'Odometry older than this means zero velocity [s].',
+                                    low=0.01, high=10.0)
+    goal_tolerance: float = setting(0.5, 'The goal is reached within this distance [m].',
+                                    low=0.0, high=10.0)
+    help_republish_s: float = setting(5.0, 'While waiting, re-publish the help request this '
+                                      'often [s].', low=0.5, high=600.0)
+    estop_distance: float = setting(0.3, 'Stop and latch when an obstacle cell is closer than '
+                                    'this ahead of the chassis in the direction of travel, '
+                                    'while the policy drives [m]; 0 disables.', low=0.0,
+                                    high=5.0)
+    progress_timeout_s: float = setting(15.0, 'Ask for help when the policy drives this long '
+                                        'without getting progress_distance closer to the goal '
+                                        '[s]; 0 disables.', low=0.0, high=3600.0)
+    progress_distance: float = setting(0.5, 'Progress that counts [m].', low=0.01, high=100.0)
+    body_half_length: float = setting(husky.HALF_LENGTH, 'Chassis front/back from base_link '
+                                      '[m] (Husky A200: 0.5).', low=0.0, high=5.0)
+    body_half_width: float = setting(husky.HALF_WIDTH, 'Chassis side from base_link [m] '
+                                     '(Husky A200: 0.34).', low=0.0, high=5.0)
+    executor: ExecutorConfig = setting(ExecutorConfig(), 'Executing operator steps.')
+
+    @classmethod
+    def of(cls, settings) -> 'LoopConfig':
+        """The loop's part of a larger settings object (a node's) or of a mapping."""
+        names = [f.name for f in dataclasses.fields(cls)]
+        if isinstance(settings, dict):
+            return cls.from_mapping({k: v for k, v in settings.items() if k in names})
+        return cls(**{name: getattr(settings, name) for name in names})
+
+
+@dataclasses.dataclass(frozen=True)
+class Decision:
+    """
+    The policy's output at one tick.
+
+    :param command: what it would send: ``(v, omega)`` [m/s, rad/s] for the Husky, a move
+        name in the grid world.
+    :param action: name of the chosen action.
+    :param epistemic: mutual information of the ensemble [nats] (what the monitor watches).
+    :param aleatoric: mean member entropy [nats].
+    :param total: entropy of the mean [nats].
+    """
+
+    command: Any
+    action: str
+    epistemic: float
+    aleatoric: float = math.nan
+    total: float = math.nan
+
+
+@dataclasses.dataclass(frozen=True)
+class Transition:
+    """A change of mode: when, to what, why."""
+
+    t: float
+    mode: Mode
+    reason: str
+
+
+@dataclasses.dataclass(frozen=True)
+class Tick:
+    """
+    What one control tick decided.
+
+    :param command: what to send to the base, within the limits; the embodiment's zero unless
+        something may drive.
+    :param mode: the mode after the tick.
+    :param transitions: the changes of mode during the tick, in order.
+    :param help: the loop's own new help request (emergency stop, no progress), or None.
+    :param repeat_help: the request to re-publish while waiting, when it is due, or None.
+    :param decision: what the policy output, when it acted.
+    :param policy_output: the decision for the monitor: only when the robot is still
+        navigating after the tick (a sample of a tick that stopped is not a rise to detect).
+    :param hold: ``(key, why)`` when stale or unusable input held the robot, else None.
+    """
+
+    t: float
+    command: Any
+    mode: Mode
+    transitions: Tuple[Transition, ...] = ()
+    help: Optional[dict] = None
+    repeat_help: Optional[dict] = None
+    decision: Optional[Decision] = None
+    policy_output: Optional[Decision] = None
+    hold: Optional[Tuple[str, str]] = None
+
+
+HOLD_KEYS = ('no-odom', 'odom-stale', 'costmap-stale', 'unusable-input')
+"""The keys of :attr:`Tick.hold`, one per kind of input problem."""
+
+
+class InputError(ValueError):
+    """The policy cannot act on this input (say why); the loop holds still for the tick."""
+
+
+class HuskyEmbodiment:
+    """
+    The Husky with the ensemble policy: cost map in, ``(v, omega)`` out.
+
+    :param policy: an :class:`~remove_nav.core.policy.EnsemblePolicy` (``featurize``, ``act``,
+        ``action_set``, ``manifest``).
+    :param config: the loop's settings (limits, estop distance, chassis, executor).
+    """
+
+    zero = (0.0, 0.0)
+
+    def __init__(self, policy, config: LoopConfig):
+        self.policy = policy
+        self.config = config
+        self.costmap = CostmapConfig.from_mapping(policy.manifest.get('costmap', {}),
+                                                  'policy manifest costmap')
+        self._builder = CostmapBuilder(self.costmap)
+        self.executor = StepExecutor(policy.action_set, config.executor)
+
+    @staticmethod
+    def goal_distance(pose, goal) -> float:
+        return math.hypot(goal[0] - pose[0], goal[1] - pose[1])
+
+    def decide(self, pose, obstacles, goal, distance) -> Decision:
+        try:
+            grid = self._builder.compose(obstacles, pose, goal)
+        except ScanError as exc:
+            raise InputError(str(exc)) from None
+        out = self.policy.act(self.policy.featurize(grid, distance))
+        action = self.policy.action_set[out.action]
+        return Decision((action.v, action.omega), action.name, out.epistemic, out.aleatoric,
+                        out.total)
+
+    def blocked(self, obstacles, command) -> str:
+        """Why the command must not be sent (an obstacle in the path), or ''."""
+        cfg = self.config
+        v = command[0]
+        if obstacle_in_path(obstacles, self.costmap, v, cfg.estop_distance,
+                            cfg.body_half_length, cfg.body_half_width):
+            return (f'I stopped: something is within {cfg.estop_distance:g} m '
+                    f'{"ahead" if v > 0 else "behind"}. Tell me how to get past it.')
+        return ''
+
+    def clamp(self, command):
+        return velocity_limit(command[0], command[1], self.config.max_linear_speed,
+                              self.config.max_angular_speed)
+
+    @staticmethod
+    def executed(result):
+        """The command of a step executor's :class:`~remove_nav.core.executor.ExecutorCommand`."""
+        return result.v, result.omega
+
+
+class RemoveLoop:
+    """
+    The RE-MOVE mode machine, stepped once per control tick (see the module docstring).
+
+    Every method that can change the mode returns the :class:`Transition` it made, or None.
+
+    :param embodiment: the robot (:class:`HuskyEmbodiment` or the grid world's).
+    :param config: the loop's settings.
+    """
+
+    def __init__(self, embodiment, config: Optional[LoopConfig] = None):
+        self.body = embodiment
+        self.config = config or LoopConfig()
+        self.mode = Mode.IDLE
+        self.mode_since = 0.0
+        self.mode_reason = 'no goal yet'
+        self.goal: Optional[Tuple[float, float]] = None
+        self.help: Optional[dict] = None
+        self.instruction = ''
+        self.progress = ProgressWatch(self.config.progress_timeout_s,
+                                      self.config.progress_distance)
+        self._help_sent = -math.inf
+        self._transitions: List[Transition] = []
+
+    # --- events ----------------------------------------------------------------------------
+    def set_goal(self, goal, t: float) -> Optional[Transition]:
+        """A new goal ``(x, y)`` [m] in the odometry frame: drive to it unless someone else is."""
+        self.goal = (float(goal[0]), float(goal[1]))
+        if self.mode in (Mode.IDLE, Mode.GOAL_REACHED):
+            return self._set(Mode.NAVIGATING, 'new goal', t)
+        return None
+
+    def on_help_request(self, request: dict, t: float) -> Optional[Transition]:
+        """The monitor asked for help: stop and wait (ignored unless the policy drives)."""
+        if request.get('origin') == ORIGIN_POLICY or self.mode != Mode.NAVIGATING:
+            return None
+        self.help = dict(request)
+        self._help_sent = t
+        return self._set(Mode.WAITING_FOR_HELP, request.get('reason') or UNCERTAINTY_ROSE, t)
+
+    def on_sequence(self, steps, t: float, instruction: str = '') -> Transition:
+        """
+        Carry out the operator's steps from the next tick on, replacing any running ones.
+
+        :param steps: ``[{'action': name, 'amount': number or None}, ...]``.
+        :raises StepError: for steps the executor cannot carry out (nothing changes).
+        """
+        steps = self.body.executor.start(steps)
+        self.instruction = str(instruction)
+        return self._set(Mode.EXECUTING_FEEDBACK, f'{len(steps)} operator step(s)', t)
+
+    def cancel(self, t: float) -> Optional[Transition]:
+        """Stop what is going on and wait for help (the operator said stop or cancel)."""
+        self.body.executor.cancel('cancelled by the operator')
+        if self.mode in (Mode.EXECUTING_FEEDBACK, Mode.NAVIGATING):
+            return self._set(Mode.WAITING_FOR_HELP, 'cancelled by the operator', t)
+        return None
+
+    def resume(self, t: float, reason: str = 'resumed by the operator') -> Optional[Transition]:
+        """Hand control back to the policy (also after a latched stop)."""
+        if self.mode in (Mode.WAITING_FOR_HELP, Mode.EXECUTING_FEEDBACK) and \
+                self.goal is not None:
+            self.body.executor.cancel('resumed')
+            self.help = None
+            return self._set(Mode.NAVIGATING, reason, t)
+        return None
+
+    # --- the tick --------------------------------------------------------------------------
+    def step(self, t: float, pose, pose_stamp: Optional[float], obstacles=None,
+             obstacles_stamp: Optional[float] = None) -> Tick:
+        """
+        One control tick.
+
+        :param t: now [s].
+        :param pose: the latest ``(x, y, yaw)`` in the odometry frame, or None for none yet.
+        :param pose_stamp: when that pose was measured [s].
+        :param obstacles: the latest obstacle layer (the Husky's ``(L, L)`` robot-centric
+            grid; anything the embodiment reads), or None for none yet.
+        :param obstacles_stamp: when it was measured [s].
+        """
+        self._transitions = []
+        body, mode = self.body, self.mode
+        if mode == Mode.WAITING_FOR_HELP:
+            repeat = None
+            if self.help is not None and t - self._help_sent >= self.config.help_republish_s:
+                self._help_sent = t
+                repeat = republished(self.help)
+            return self._tick(t, body.zero, repeat_help=repeat)
+        if mode in (Mode.IDLE, Mode.GOAL_REACHED):
+            return self._tick(t, body.zero)
+        hold = self._stale_pose(t, pose, pose_stamp)
+        if hold:
+            return self._tick(t, body.zero, hold=hold)
+        if mode == Mode.EXECUTING_FEEDBACK:
+            return self._follow(t, pose)
+        return self._navigate(t, pose, obstacles, obstacles_stamp)
+
+    def _stale_pose(self, t, pose, stamp) -> Optional[Tuple[str, str]]:
+        if pose is None:
+            return 'no-odom', 'holding zero velocity: no odometry yet (odom)'
+        if t - stamp > self.config.odom_timeout_s:
+            return 'odom-stale', f'holding zero velocity: odometry is {t - stamp:.2f} s old'
+        return None
+
+    def _follow(self, t, pose) -> Tick:
+        result = self.body.executor.update(pose, t)
+        if result.finished:
+            self.help = None
+            self._set(Mode.NAVIGATING if self.goal is not None else Mode.IDLE,
+                      'operator steps done, moving on', t)
+        elif result.done:
+            self._set(Mode.WAITING_FOR_HELP, f'operator steps stopped: {result.reason}', t)
+        return self._tick(t, self.body.clamp(self.body.executed(result)))
+
+    def _navigate(self, t, pose, obstacles, obstacles_stamp) -> Tick:
+        cfg, body = self.config, self.body
+        distance = body.goal_distance(pose, self.goal)
+        if distance <= cfg.goal_tolerance:
+            self._set(Mode.GOAL_REACHED, f'within {distance:.2f} m of the goal', t)
+            return self._tick(t, body.zero)
+        if obstacles is None or t - obstacles_stamp > cfg.costmap_timeout_s:
+            age = 'no cost map yet' if obstacles is None else \
+                f'cost map is {t - obstacles_stamp:.2f} s old'
+            return self._tick(t, body.zero, hold=(
+                'costmap-stale', f'holding zero velocity: {age} (remove/costmap)'))
+        if self.progress.stalled(distance, t):
+            return self._ask(t, pose, NO_PROGRESS, (
+                f'I have not got closer to the goal in {cfg.progress_timeout_s:g} s. Tell me '
+                'which way to go.'), 'no progress toward the goal')
+        try:
+            decision = body.decide(pose, obstacles, self.goal, distance)
+        except InputError as exc:
+            return self._tick(t, body.zero, hold=('unusable-input',
+                                                  f'holding zero velocity: {exc}'))
+        why = body.blocked(obstacles, decision.command)
+        if why:
+            return self._ask(t, pose, EMERGENCY_STOP, why, 'emergency stop: obstacle in the '
+                             'path', decision)
+        return self._tick(t, body.clamp(decision.command), decision=decision,
+                          policy_output=decision)
+
+    def _ask(self, t, pose, reason, message, mode_reason, decision=None) -> Tick:
+        self.help = policy_help(t, pose, reason, message,
+                                decision.epistemic if decision is not None else None)
+        self._help_sent = t
+        self._set(Mode.WAITING_FOR_HELP, mode_reason, t)
+        return self._tick(t, self.body.zero, help=self.help, decision=decision)
+
+    # --- bookkeeping -----------------------------------------------------------------------
+    def _set(self, mode: Mode, reason: str, t: float) -> Transition:
+        self.mode, self.mode_reason, self.mode_since = mode, reason, float(t)
+        # Whoever takes over, the no-progress watch starts again.
+        self.progress.restart()
+        transition = Transition(float(t), mode, reason)
+        self._transitions.append(transition)
+        return transition
+
+    def _tick(self, t, command, **fields) -> Tick:
+        return Tick(float(t), command, self.mode, tuple(self._transitions), **fields)
+
+    @property
+    def steps(self) -> Tuple:
+        """The operator's steps being executed (``[{'action', 'amount'}]``)."""
+        return tuple(s.to_mapping() for s in self.body.executor.steps)

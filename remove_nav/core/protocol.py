@@ -1,0 +1,164 @@
+"""
+The RE-MOVE protocol, defined once: modes, topic names, schema ids and the JSON payloads.
+
+Every node, runner and reader builds and checks its messages with what is here, so a payload
+looks the same whether it was published live, reproduced in-process or replayed from a bag
+(DESIGN.md sections 3 and 4).
+"""
+
+import enum
+import json
+import math
+from typing import Any, Mapping, Optional, Sequence
+
+
+class Mode(enum.StrEnum):
+    """Who is in charge of the base (``remove/state``'s ``mode``)."""
+
+    IDLE = 'IDLE'
+    NAVIGATING = 'NAVIGATING'
+    WAITING_FOR_HELP = 'WAITING_FOR_HELP'
+    EXECUTING_FEEDBACK = 'EXECUTING_FEEDBACK'
+    GOAL_REACHED = 'GOAL_REACHED'
+
+
+HELP_REQUEST_SCHEMA = 'remove/help_request/v1'
+STATE_SCHEMA = 'remove/state/v1'
+ACTION_SEQUENCE_SCHEMA = 'remove/action_sequence/v1'
+FEEDBACK_SCHEMA = 'remove/feedback/v1'
+SIM_STATUS_SCHEMA = 'remove/sim/status/v1'
+
+
+class Topic:
+    """The graph's topic names (relative, so a namespace moves the whole stack)."""
+
+    SCAN = 'scan'
+    ODOM = 'odom'
+    GOAL = 'goal_pose'
+    CMD_VEL = 'cmd_vel'
+    CLOCK = '/clock'
+    COSTMAP = 'remove/costmap'
+    UNCERTAINTY = 'remove/uncertainty'
+    CHANGEPOINT = 'remove/changepoint'
+    HELP_REQUEST = 'remove/help_request'
+    INSTRUCTION = 'remove/instruction'
+    ACTION_SEQUENCE = 'remove/action_sequence'
+    FEEDBACK = 'remove/feedback'
+    STATE = 'remove/state'
+    SIM_STATUS = 'remove/sim/status'
+
+
+# Reasons a help request gives (``reason``), and who made it (``origin``).
+UNCERTAINTY_ROSE = 'uncertainty rose'
+EMERGENCY_STOP = 'emergency stop'
+NO_PROGRESS = 'no progress'
+ORIGIN_POLICY = 'policy'
+ORIGIN_MONITOR = 'monitor'
+
+
+def _finite(value) -> Optional[float]:
+    return float(value) if value is not None and math.isfinite(value) else None
+
+
+def _pose(pose) -> dict:
+    return {'x': float(pose[0]), 'y': float(pose[1]), 'yaw': float(pose[2])}
+
+
+def uncertainty_help(result, epistemic: float, stamp: float, pose=None) -> dict:
+    """
+    The monitor's ``remove/help_request/v1`` payload for a detector result that asked.
+
+    :param result: the :class:`~remove_nav.core.changepoint.ChangepointResult` with ``help``.
+    :param epistemic: the sample that triggered it [nats].
+    :param stamp: the sample's time [s].
+    :param pose: ``(x, y, yaw)`` of the robot [m, rad] in ``odom``, or None when unknown.
+    """
+    before, after, ratio = (_finite(result.mean_before), _finite(result.mean_after),
+                            _finite(result.ratio))
+    rise = (f'my uncertainty jumped {after / before:.0f}-fold (from {before:.3g} to '
+            f'{after:.3g} nats)' if before and after is not None else 'my uncertainty jumped')
+    payload = {
+        'schema': HELP_REQUEST_SCHEMA, 'stamp': float(stamp), 'reason': UNCERTAINTY_ROSE,
+        'origin': ORIGIN_MONITOR, 'epistemic': _finite(epistemic),
+        'changepoint_probability': _finite(result.changepoint_probability),
+        'mean_before': before, 'mean_after': after, 'ratio': ratio,
+        'changepoint_index': result.changepoint_index,
+        'message': (f'I am not sure how to go on: {rise}, so I stopped. What should I do? For '
+                    'example "go forward 2 m" or "turn left 45 degrees, then forward 1 m".'),
+    }
+    if pose is not None:
+        payload['pose'] = _pose(pose)
+    return payload
+
+
+def policy_help(stamp: float, pose, reason: str, message: str,
+                epistemic: Optional[float] = None) -> dict:
+    """The policy's own ``remove/help_request/v1`` payload (emergency stop, no progress)."""
+    return {'schema': HELP_REQUEST_SCHEMA, 'stamp': float(stamp), 'reason': reason,
+            'origin': ORIGIN_POLICY, 'epistemic': _finite(epistemic), 'pose': _pose(pose),
+            'message': message}
+
+
+def republished(request: Mapping[str, Any]) -> dict:
+    """A copy of a request re-published while the robot waits (readers count it once)."""
+    return dict(request, origin=ORIGIN_POLICY, republished=True)
+
+
+def state_payload(mode: Mode, since: float, reason: str, goal=None, steps: Sequence = (),
+                  instruction: str = '') -> dict:
+    """
+    The ``remove/state/v1`` payload.
+
+    :param steps: the operator's steps being executed (``[{'action', 'amount'}]``), shown
+        only in EXECUTING_FEEDBACK.
+    """
+    payload = {'schema': STATE_SCHEMA, 'mode': str(mode), 'since': float(since),
+               'reason': reason}
+    if goal is not None:
+        payload['goal'] = {'x': float(goal[0]), 'y': float(goal[1])}
+    if mode == Mode.EXECUTING_FEEDBACK:
+        payload['steps'] = list(steps)
+        payload['instruction'] = instruction
+    return payload
+
+
+def action_sequence(stamp: float, command: str, steps: Sequence = (), source: str = 'parser',
+                    instruction: str = '', in_reply_to: Optional[float] = None) -> dict:
+    """The ``remove/action_sequence/v1`` payload (``command``: execute, cancel or resume)."""
+    payload = {'schema': ACTION_SEQUENCE_SCHEMA, 'stamp': float(stamp), 'command': command,
+               'steps': list(steps), 'source': source, 'instruction': instruction[:500]}
+    if in_reply_to is not None:
+        payload['in_reply_to'] = in_reply_to
+    return payload
+
+
+def feedback(stamp: float, status: str, instruction: str, message: str, **extra) -> dict:
+    """The ``remove/feedback/v1`` payload (accepted, confirm, rejected, cancelled, info)."""
+    payload = {'schema': FEEDBACK_SCHEMA, 'stamp': float(stamp), 'status': status,
+               'instruction': instruction[:500], 'message': message}
+    payload.update(extra)
+    return payload
+
+
+def encode(payload: Mapping[str, Any]) -> str:
+    """The JSON text of a payload, as it goes on a ``std_msgs/String``."""
+    return json.dumps(payload, separators=(',', ':'), allow_nan=False)
+
+
+def decode(text: str, schema: Optional[str] = None) -> dict:
+    """
+    A payload from JSON text.
+
+    :param schema: the required ``"schema"`` value, or None to accept any object.
+    :raises ValueError: with a reason a person can act on (not JSON, not an object, wrong
+        or missing schema).
+    """
+    try:
+        payload = json.loads(text)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f'not JSON ({exc}): {str(text)[:80]!r}') from None
+    if not isinstance(payload, dict):
+        raise ValueError(f'expected a JSON object, got {type(payload).__name__}')
+    if schema is not None and payload.get('schema') != schema:
+        raise ValueError(f'expected schema {schema!r}, got {payload.get("schema")!r}')
+    return payload
