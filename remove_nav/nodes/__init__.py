@@ -20,6 +20,16 @@ class Reasons:
     def clear(self, *keys):
         self._active.difference_update(keys or set(self._active))
 
+    def accept(self, key, what, parse, *args):
+        """``parse(*args)``, or None after warning (once) that ``what`` was ignored, and why."""
+        try:
+            value = parse(*args)
+        except ValueError as exc:
+            self.warn(key, f'{what} ignored: {exc}')
+            return None
+        self.clear(key)
+        return value
+
 
 def run_node(factory, name, args=None, startup_errors=()):
     """

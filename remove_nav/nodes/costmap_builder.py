@@ -75,11 +75,9 @@ class CostmapBuilderNode(Node):
         self._odom = (pose, conversions.to_seconds(msg.header.stamp))
 
     def _on_goal(self, msg):
-        try:
-            self._goal = conversions.goal_from_msg(msg, self.config.odom_frame)
-            self.reasons.clear('goal')
-        except ValueError as exc:
-            self.reasons.warn('goal', f'goal ignored: {exc}')
+        goal = self.reasons.accept('goal', 'goal', conversions.goal_from_msg, msg,
+                                   self.config.odom_frame)
+        self._goal = goal if goal is not None else self._goal
 
     def _on_scan(self, msg):
         if self._odom is None or self._goal is None:

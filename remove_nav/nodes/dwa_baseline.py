@@ -114,14 +114,10 @@ class DWABaselineNode(Node):
             self.planner.reset(pose, self._goal)
 
     def _on_goal(self, msg):
-        try:
-            goal = conversions.goal_from_msg(msg, self.config.odom_frame)
-        except ValueError as exc:
-            self.reasons.warn('goal', f'goal ignored: {exc}')
-            return
-        self.reasons.clear('goal')
-        if goal == self._goal:
-            return          # the same goal heard on both subscriptions
+        goal = self.reasons.accept('goal', 'goal', conversions.goal_from_msg, msg,
+                                   self.config.odom_frame)
+        if goal is None or goal == self._goal:
+            return          # unusable, or the same goal heard on both subscriptions
         self._goal = goal
         self.get_logger().info(f'new goal ({goal[0]:.2f}, {goal[1]:.2f})')
         if self._odom is not None:

@@ -141,29 +141,25 @@ class PolicyNode(Node):
         self._odom = (pose, conversions.to_seconds(msg.header.stamp))
 
     def _on_goal(self, msg):
-        try:
-            goal = conversions.goal_from_msg(msg, self.config.odom_frame)
-        except ValueError as exc:
-            self.reasons.warn('goal', f'goal ignored: {exc}')
+        goal = self.reasons.accept('goal', 'goal', conversions.goal_from_msg, msg,
+                                   self.config.odom_frame)
+        if goal is None:
             return
-        self.reasons.clear('goal')
         self.get_logger().info(f'new goal ({goal[0]:.2f}, {goal[1]:.2f})')
         self._changed(self.loop.set_goal(goal, self.now()))
 
     def _on_help(self, msg):
-        try:
-            request = conversions.parse_json_msg(msg, HELP_REQUEST_SCHEMA)
-        except ValueError as exc:
-            self.reasons.warn('help-bad', f'help request ignored: {exc}')
+        request = self.reasons.accept('help-bad', 'help request', conversions.parse_json_msg,
+                                      msg, HELP_REQUEST_SCHEMA)
+        if request is None:
             return
         # It acts on the next tick (at most a control period away), in every runner alike.
         self._changed(self.loop.on_help_request(request, self.now()))
 
     def _on_sequence(self, msg):
-        try:
-            payload = conversions.parse_json_msg(msg, ACTION_SEQUENCE_SCHEMA)
-        except ValueError as exc:
-            self.reasons.warn('sequence-bad', f'action sequence ignored: {exc}')
+        payload = self.reasons.accept('sequence-bad', 'action sequence',
+                                      conversions.parse_json_msg, msg, ACTION_SEQUENCE_SCHEMA)
+        if payload is None:
             return
         command, now = payload.get('command', 'execute'), self.now()
         if command in ('cancel', 'stop'):
