@@ -25,18 +25,20 @@ def _observer(context):
     from rclpy.qos import DurabilityPolicy, QoSProfile
     from std_msgs.msg import String
 
+    from remove_nav.core.protocol import Topic
+
     class Observer(Node):
         def __init__(self):
             super().__init__('demo_observer', context=context)
             self.status, self.mode = None, 'IDLE'
             self.helps, self.instructions, self.feedback = [], [], []
             latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            self.create_subscription(String, 'remove/sim/status', self._status, 10)
-            self.create_subscription(String, 'remove/state', self._state, latched)
-            self.create_subscription(String, 'remove/help_request', self._help, 10)
-            self.create_subscription(String, 'remove/instruction',
+            self.create_subscription(String, Topic.SIM_STATUS, self._status, 10)
+            self.create_subscription(String, Topic.STATE, self._state, latched)
+            self.create_subscription(String, Topic.HELP_REQUEST, self._help, 10)
+            self.create_subscription(String, Topic.INSTRUCTION,
                                      lambda m: self.instructions.append(m.data), 10)
-            self.create_subscription(String, 'remove/feedback', self._feedback, 10)
+            self.create_subscription(String, Topic.FEEDBACK, self._feedback, 10)
 
         def _status(self, msg):
             self.status = json.loads(msg.data)
@@ -71,6 +73,7 @@ def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
     from rclpy.context import Context
     from remove_nav.bringup import build_nodes, DEFAULT_PARAMS, in_lockstep, ros_args
     from remove_nav.core.bags import REMOVE_TOPICS
+    from remove_nav.core.protocol import Mode
     from remove_nav.record import BagRecorder
     from remove_sim import load_scenario
 
@@ -100,7 +103,7 @@ def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
         with in_lockstep(nodes, context) as step:
             while not observer.finished and time.monotonic() - started < wall_limit_s:
                 step.cycle()
-                if operator == 'tty' and observer.mode == 'WAITING_FOR_HELP':
+                if operator == 'tty' and observer.mode == Mode.WAITING_FOR_HELP:
                     time.sleep(0.05)   # a person at the terminal: sim time at wall pace
                 s = observer.status
                 if s is not None and not quiet and s['time'] - last_print >= 2.0:

@@ -23,10 +23,11 @@ import time
 from typing import Dict, Mapping, Optional
 
 from remove_nav.core.bags import REMOVE_TOPICS
+from remove_nav.core.protocol import Topic
 
 STORAGES = ('sqlite3', 'mcap')
-_LATCHED_TOPICS = ('goal_pose', 'remove/state')
-_SENSOR_TOPICS = ('scan',)
+_LATCHED_TOPICS = (Topic.GOAL, Topic.STATE)
+_SENSOR_TOPICS = (Topic.SCAN,)
 _DEPTH = 100
 
 

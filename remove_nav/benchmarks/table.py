@@ -33,6 +33,8 @@ from typing import List
 
 import numpy as np
 
+from remove_nav.core import husky
+
 METHODS = ('dwa', 'remove_no_feedback', 'remove')
 SCENARIOS = ('scenario1', 'scenario2', 'scenario3')
 OUTDOOR = ('tree', 'boat')
@@ -42,7 +44,6 @@ FREE_SCENARIO = 'train'
 FREE_SEED = 9000
 FALSE_WITHIN_M = 2.0
 AHEAD_HALF_ANGLE_DEG = 60.0
-FRONT_M = 0.5            # base_link to the Husky's front bumper
 
 # PAPER.md section 5, the real Husky: success [0..1] and path / straight-line distance.
 PAPER = {
@@ -102,7 +103,7 @@ def obstacle_ahead(obstacles, pose, half_angle_deg=AHEAD_HALF_ANGLE_DEG) -> floa
         bearing = (bearing + 180.0) % 360.0 - 180.0
         ahead = np.abs(bearing) <= half_angle_deg
         if ahead.any():
-            best = min(best, float(np.hypot(dx[ahead], dy[ahead]).min()) - FRONT_M)
+            best = min(best, float(np.hypot(dx[ahead], dy[ahead]).min()) - husky.HALF_LENGTH)
     return max(best, 0.0)
 
 

@@ -19,6 +19,7 @@ import numpy as np
 from remove_nav.core.actions import ActionSet
 from remove_nav.core.costmap import CostmapBuilder, CostmapConfig, ScanError
 from remove_nav.core.demonstrations import Demonstrations, snap_to_action
+from remove_nav.core.protocol import Topic
 from remove_nav.core.transport import quaternion_to_yaw
 
 
@@ -28,20 +29,20 @@ class BagError(ValueError):
 
 # The topics of a live RE-MOVE run (DESIGN.md section 3), as relative names, with their types.
 REMOVE_TOPICS = {
-    'scan': 'sensor_msgs/msg/LaserScan',
-    'odom': 'nav_msgs/msg/Odometry',
-    'goal_pose': 'geometry_msgs/msg/PoseStamped',
-    'remove/costmap': 'nav_msgs/msg/OccupancyGrid',
-    'remove/uncertainty': 'geometry_msgs/msg/Vector3Stamped',
-    'remove/changepoint': 'geometry_msgs/msg/Vector3Stamped',
-    'remove/help_request': 'std_msgs/msg/String',
-    'remove/instruction': 'std_msgs/msg/String',
-    'remove/action_sequence': 'std_msgs/msg/String',
-    'remove/feedback': 'std_msgs/msg/String',
-    'remove/state': 'std_msgs/msg/String',
-    'cmd_vel': 'geometry_msgs/msg/TwistStamped',
-    '/clock': 'rosgraph_msgs/msg/Clock',
-    'remove/sim/status': 'std_msgs/msg/String',
+    Topic.SCAN: 'sensor_msgs/msg/LaserScan',
+    Topic.ODOM: 'nav_msgs/msg/Odometry',
+    Topic.GOAL: 'geometry_msgs/msg/PoseStamped',
+    Topic.COSTMAP: 'nav_msgs/msg/OccupancyGrid',
+    Topic.UNCERTAINTY: 'geometry_msgs/msg/Vector3Stamped',
+    Topic.CHANGEPOINT: 'geometry_msgs/msg/Vector3Stamped',
+    Topic.HELP_REQUEST: 'std_msgs/msg/String',
+    Topic.INSTRUCTION: 'std_msgs/msg/String',
+    Topic.ACTION_SEQUENCE: 'std_msgs/msg/String',
+    Topic.FEEDBACK: 'std_msgs/msg/String',
+    Topic.STATE: 'std_msgs/msg/String',
+    Topic.CMD_VEL: 'geometry_msgs/msg/TwistStamped',
+    Topic.CLOCK: 'rosgraph_msgs/msg/Clock',
+    Topic.SIM_STATUS: 'std_msgs/msg/String',
 }
 
 _STORAGE_SUFFIXES = ('.db3', '.mcap')

@@ -21,6 +21,7 @@ from typing import Optional, Tuple
 
 import numpy as np
 
+from remove_nav.core import husky
 from remove_nav.core.navfn import ObstacleGrid, navigation_function
 from remove_nav.core.settings import setting, Settings
 
@@ -45,9 +46,9 @@ class DWAConfig(Settings):
                                      high=1.0)
     vx_samples: int = setting(11, 'Linear velocity samples.', low=1, high=200)
     vtheta_samples: int = setting(21, 'Angular velocity samples.', low=1, high=400)
-    footprint_length: float = setting(0.99, 'Length of the rectangular footprint [m] (Husky '
-                                      'A200: 0.99 m).', low=0.05, high=10.0)
-    footprint_width: float = setting(0.67, 'Width of the rectangular footprint [m] (Husky '
+    footprint_length: float = setting(husky.LENGTH, 'Length of the rectangular footprint [m] '
+                                      '(Husky A200: 0.99 m).', low=0.05, high=10.0)
+    footprint_width: float = setting(husky.WIDTH, 'Width of the rectangular footprint [m] (Husky '
                                      'A200: 0.67 m).', low=0.05, high=10.0)
     footprint_padding: float = setting(0.05, 'Added around the footprint for collision checks '
                                        '[m].', low=0.0, high=1.0)
