@@ -17,11 +17,11 @@
     odom_frame: odom
     base_frame: base_link
     gui: false
-    husky:                       # Clearpath A200 limits
+    husky:                       # Clearpath A200, Jazzy clearpath_control/config/a200/control.yaml
       max_linear_speed: 1.0      # [m/s]
       max_angular_speed: 1.0     # [rad/s]
-      max_linear_accel: 3.0      # [m/s^2]
-      max_angular_accel: 6.0     # [rad/s^2]
+      max_linear_accel: 1.0      # [m/s^2]
+      max_angular_accel: 1.0     # [rad/s^2]
       track: 0.555               # [m]
       wheel_radius: 0.1651       # [m]
       physics_rate_hz: 240.0     # [Hz]
@@ -66,6 +66,7 @@
     estop_distance: 0.3          # obstacle this close ahead of the chassis: stop, latch [m]
     progress_timeout_s: 15.0     # no progress toward the goal this long: ask for help [s]
     progress_distance: 0.5       # [m]
+    help_timeout_s: 0.0          # nobody answers this long: move on with the policy; 0: wait
     body_half_length: 0.5        # [m] Husky A200
     body_half_width: 0.34        # [m]
     odom_frame: odom
@@ -73,6 +74,8 @@
     executor:                    # carrying out the operator's steps
       max_linear_speed: 1.0      # [m/s]
       max_angular_speed: 1.0     # [rad/s]
+      max_linear_accel: 1.0      # [m/s^2] brake in time (A200, Jazzy)
+      max_angular_accel: 1.0     # [rad/s^2]
       distance_tolerance_m: 0.02
       angle_tolerance_deg: 1.0
       slowdown_distance_m: 0.3
@@ -92,8 +95,8 @@
       eps_fraction: 0.1
       # From `remove-nav calibrate` on the shipped policy (obstacle-free level and noise of
       # its epistemic stream); rerun it for another policy.
-      baseline: 0.008388         # [nats]
-      baseline_scale: 0.002243
+      baseline: 0.001755         # [nats]
+      baseline_scale: 0.000349
       eps_min: 0.2               # [nats] rises below this floor do not count
       scale_floor: 0.05
       prior_kappa: 0.1
@@ -143,8 +146,8 @@
       max_vel_x: 1.0             # [m/s] Husky A200
       min_vel_x: 0.0             # [m/s] no reversing
       max_vel_theta: 1.0         # [rad/s]
-      acc_lim_x: 3.0             # [m/s^2]
-      acc_lim_theta: 6.0         # [rad/s^2]
+      acc_lim_x: 1.0             # [m/s^2]
+      acc_lim_theta: 1.0         # [rad/s^2]
       control_period: 0.05       # [s] = 1 / control_hz: the dynamic window's span
       sim_time: 1.5              # [s] forward simulation of each sample
       sim_granularity: 0.1       # [s] between trajectory points

@@ -26,6 +26,7 @@ from typing import List, Optional
 import numpy as np
 
 from remove_nav.core.costmap import CostmapBuilder, CostmapConfig
+from remove_nav.core.executor import told_distance
 from remove_nav.core.loop import HuskyEmbodiment, LoopConfig, RemoveLoop
 from remove_nav.core.monitor import HelpMonitor, MonitorConfig
 from remove_nav.core.protocol import Mode
@@ -49,6 +50,7 @@ class HelpEvent:
     instruction: str = ''
     status: str = ''
     steps: list = dataclasses.field(default_factory=list)
+    told_m: float = 0.0          # metres of driving the answer asked for
 
 
 @dataclasses.dataclass
@@ -66,6 +68,7 @@ class EpisodeResult:
     modes: List[str]
     stuck: bool = False
     epistemic: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    policy_distance: float = 0.0     # [m] driven while the policy was in charge (NAVIGATING)
 
 
 class _Stillness:
@@ -131,6 +134,7 @@ def run_episode(world: HuskyWorld, policy, monitor: Optional[MonitorConfig] = No
     schedule = ReplySchedule(reply_delay_s)
     dt = 1.0 / config.control_hz
     helps, poses, modes, epistemic = [], [], [], []
+    policy_distance = 0.0
     still = _Stillness(give_up_s)
     stuck = False
 
@@ -152,10 +156,10 @@ def run_episode(world: HuskyWorld, policy, monitor: Optional[MonitorConfig] = No
             stuck = True
             break
         sensing.sense(k, t, pose)
-        command = loop.body.zero
+        command, driving = loop.body.zero, False
         if k > 0:
             tick = loop.step(t, pose, t, sensing.layer, sensing.stamp)
-            command = tick.command
+            command, driving = tick.command, tick.mode == Mode.NAVIGATING
             changed(*tick.transitions)
             asked = tick.help
             out = tick.policy_output
@@ -174,12 +178,15 @@ def run_episode(world: HuskyWorld, policy, monitor: Optional[MonitorConfig] = No
             if translator is not None and schedule.due(t) and \
                     _answer(loop, operator, translator, helps[-1], pose, t, changed):
                 command = loop.body.zero     # the node sends zero at once on a stop
+        before = world.distance_travelled
         world.step(*command, dt)
+        policy_distance += (world.distance_travelled - before) if driving else 0.0
         k += 1
     reached = world.distance_to_goal <= config.goal_tolerance and not world.collided
     return EpisodeResult(sc.name, seed, reached, world.collided, world.timed_out and not reached,
                          world.time, world.distance_travelled, sc.straight_line_distance, helps,
-                         np.array(poses).reshape(-1, 3), modes, stuck, np.array(epistemic))
+                         np.array(poses).reshape(-1, 3), modes, stuck, np.array(epistemic),
+                         policy_distance)
 
 
 def _answer(loop, operator, translator, event, pose, t, changed) -> bool:
@@ -199,6 +206,7 @@ def _answer(loop, operator, translator, event, pose, t, changed) -> bool:
         return True
     if translation.steps:
         changed(loop.on_sequence(translation.steps, t, answer.text))
+        event.told_m = told_distance(translator.action_set, translation.steps)
     return False
 
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from remove_nav.core.changepoint import ChangepointConfig
 from remove_nav.core.executor import FINISHED, normalise_steps, RUNNING, Step
-from remove_nav.core.loop import Decision, LoopConfig, RemoveLoop
+from remove_nav.core.loop import Decision, LoopConfig, NoMemory, RemoveLoop
 from remove_nav.core.monitor import HelpMonitor, MonitorConfig
 from remove_nav.core.protocol import Mode
 from remove_sim.gridworld import ACTIONS, Cell, GridMap, step
@@ -131,6 +131,7 @@ class GridEmbodiment:
 
     def __init__(self, action_set):
         self.executor = GridStepExecutor(action_set)
+        self.memory = NoMemory()
         self.decision: Optional[Decision] = None
 
     @staticmethod

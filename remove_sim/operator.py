@@ -1,12 +1,13 @@
 """
 The scripted operator: stands in for the person in the loop, answering help requests in words.
 
-It looks at the scenario's ground truth around the robot, the way a person watching would, and
-says what to do in plain language, varied and seeded: straight through a pliable obstacle
-("go straight through the table cloth, about 3 meters"), around a solid one ("turn left 45
-degrees, go forward 2.5 m, then turn right 90 degrees and go forward 2 m"), or on when the way
-is clear. It never sends action codes: its words go through the same translator as a
-person's.
+It looks at the scenario's ground truth around the robot, the way a person standing there
+would, and answers about the obstacle the robot asked about, briefly, as a person does: one or
+two clauses and at most 2 m of driving (``MAX_TOLD``), varied and seeded. Through a pliable
+obstacle: "drive through the table cloth, 2 m"; past a solid one: a turn and a short drive to
+where the way on to the goal is clear ("turn right 40 degrees, then go forward 1.5 m"), the
+policy drives the rest; on when the way is clear. It never sends action codes: its words go
+through the same translator as a person's.
 """
 
 import dataclasses
@@ -18,9 +19,11 @@ import numpy as np
 from remove_sim.scenario import Obstacle
 
 ROBOT_CLEARANCE = 0.55     # [m] robot centre to an obstacle's outline: half-width + 0.2
-DETOUR_CLEARANCE = 0.7     # [m] the same for the legs of a detour, which end in turns
-PAST = 3.0                 # [m] how far past an obstacle to go: out of the 2 m local map
-MAX_DRIVE = 5.0            # [m] the translator's limit for one drive
+# [m] the same for the way on, which the policy drives: what the emergency stop keeps
+# (inflation 0.35 + 0.14 m), and a margin; up to ROOMY_CLEARANCE, more room is better.
+PASS_CLEARANCE = 0.6
+ROOMY_CLEARANCE = 1.25
+MAX_TOLD = 2.0             # [m] the most driving one answer asks for
 HORIZON = 5.0              # [m] how far ahead the operator deals with what is in the way
 
 
@@ -73,6 +76,7 @@ class Answer:
     text: str
     case: str                  # 'through', 'around', 'clear', 'turn'
     obstacle: str = ''
+    told_m: float = 0.0        # metres of driving the words ask for
 
 
 class ScriptedOperator:
@@ -92,16 +96,20 @@ class ScriptedOperator:
     def _say(self, *options):
         return options[int(self.rng.integers(len(options)))]
 
-    def _blocked(self, a, b, solid_only=False, ignore=None) -> Optional[Obstacle]:
-        """The first obstacle within clearance of segment a->b (None: clear)."""
+    def _blocked(self, a, b, clearance=ROBOT_CLEARANCE, solid_only=True) -> Optional[Obstacle]:
+        """
+        The first obstacle within ``clearance`` of segment a->b (None: clear). A robot that
+        stopped closer than that to something may still move off along a segment that never
+        takes it closer.
+        """
         length = math.hypot(b[0] - a[0], b[1] - a[1])
         n = max(2, int(length / 0.1) + 1)
+        obstacles = [ob for ob in self.obstacles if ob.solid or not solid_only]
+        allowed = [min(clearance, ob.distance_to(*a) - 1e-6) for ob in obstacles]
         for s in np.linspace(0.0, 1.0, n):
             x, y = a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])
-            for ob in self.obstacles:
-                if ob is ignore or (solid_only and not ob.solid):
-                    continue
-                if ob.distance_to(x, y) < DETOUR_CLEARANCE:
+            for ob, limit in zip(obstacles, allowed):
+                if ob.distance_to(x, y) < limit:
                     return ob
         return None
 
@@ -128,8 +136,10 @@ class ScriptedOperator:
 
     @staticmethod
     def _metres(d):
-        d = max(0.5, min(MAX_DRIVE, _round(d, 0.5)))
-        return f'{d:g}'
+        return max(0.5, min(MAX_TOLD, _round(d, 0.5)))
+
+    def _then(self, turn, go):
+        return f'{turn}, then {go}' if turn else go
 
     def answer(self, pose) -> Answer:
         """
@@ -142,146 +152,87 @@ class ScriptedOperator:
         obstacle, distance = self._first_in_way(pose)
         name = (obstacle.name or obstacle.shape).replace('_', ' ') if obstacle else ''
         if obstacle is None or distance > HORIZON:
-            ahead = min(distance - 1.5, MAX_DRIVE) if obstacle is not None else \
-                min(distance, MAX_DRIVE)
-            go = self._say(f'go straight ahead {self._metres(ahead)} meters',
-                           f'carry on straight ahead, {self._metres(ahead)} m',
-                           f'keep going forward about {self._metres(ahead)} meters')
-            text = f'{face_goal}, then {go}' if face_goal else go
-            return Answer(text, 'clear', name)
+            metres = self._metres(min(distance - 1.5, MAX_TOLD) if obstacle is not None
+                                  else distance)
+            go = self._say(f'go straight ahead {metres:g} meters',
+                           f'carry on straight ahead, {metres:g} m',
+                           f'keep going forward about {metres:g} meters')
+            return Answer(self._then(face_goal, go), 'clear', name, metres)
         if not obstacle.solid:
-            return self._through(pose, obstacle, distance, name, face_goal)
-        return self._around(pose, obstacle, distance, name)
+            return self._through(pose, name)
+        return self._around(pose, obstacle, name)
 
-    def _go_through(self, name, metres):
-        return self._say(f'go straight through the {name}, about {metres} meters',
-                         f'drive through the {name}, {metres} m',
-                         f'push through the {name} for {metres} meters')
-
-    def _through(self, pose, obstacle, distance, name, face_goal) -> Answer:
-        """
-        Straight through a pliable obstacle along the way to the goal; where that way grazes
-        something solid (the end of a wall beside a curtain), first line up in front of the
-        obstacle's middle and go through square to it.
-        """
+    def _through(self, pose, name) -> Answer:
+        """Through a pliable obstacle: face a way through it clear of anything solid, drive."""
         x, y, yaw = pose
-        gx, gy = self.goal
-        length = math.hypot(gx - x, gy - y)
-        s = distance
-        while s < length and obstacle.distance_to(
-                x + s * (gx - x) / length, y + s * (gy - y) / length) < ROBOT_CLEARANCE:
-            s += 0.1
-        end = min(s + PAST, length, MAX_DRIVE)
-        exit_point = (x + end * (gx - x) / length, y + end * (gy - y) / length)
-        if self._blocked((x, y), exit_point, solid_only=True) is None or obstacle.shape != 'box':
-            go = self._go_through(name, self._metres(end))
-            return Answer(f'{face_goal}, then {go}' if face_goal else go, 'through', name)
-        # The obstacle's thin axis, pointing to the robot's side.
-        thin = 0 if obstacle.size[0] <= obstacle.size[1] else 1
-        c, s_ = math.cos(obstacle.yaw), math.sin(obstacle.yaw)
-        nx, ny = (c, s_) if thin == 0 else (-s_, c)
-        if (x - obstacle.x) * nx + (y - obstacle.y) * ny < 0:
-            nx, ny = -nx, -ny
-        half = obstacle.size[thin] / 2.0
-        stage = (obstacle.x + nx * (half + 1.5), obstacle.y + ny * (half + 1.5))
-        route = [stage]
-        if self._blocked((x, y), stage, solid_only=True) is not None:
-            leg = math.hypot(stage[0] - x, stage[1] - y)
-            way = self._waypoint((x, y), stage, ((stage[0] - x) / leg, (stage[1] - y) / leg),
-                                 (leg / 2, leg / 3, 2 * leg / 3))
-            route = None if way is None else [way[0], stage]
-        if route is None or any(math.hypot(b[0] - a[0], b[1] - a[1]) > MAX_DRIVE
-                                for a, b in zip([(x, y)] + route, route)):
-            go = self._go_through(name, self._metres(end))
-            return Answer(f'{face_goal}, then {go}' if face_goal else go, 'through', name)
-        parts, heading, here = [], yaw, (x, y)
-        for point in route:
-            dx, dy = point[0] - here[0], point[1] - here[1]
-            bearing = math.atan2(dy, dx)
-            parts += [self._turn_words(_wrap_deg(math.degrees(bearing - heading))),
-                      f'go forward {self._metres(math.hypot(dx, dy))} m']
-            heading, here = bearing, point
-        parts.append(self._turn_words(_wrap_deg(math.degrees(math.atan2(-ny, -nx) - heading))))
-        return Answer(', '.join(p for p in parts if p) + ', then ' + self._go_through(
-            name, self._metres(1.5 + 2 * half + PAST)), 'through', name)
-
-    def _waypoint(self, start, beyond, direction, alongs):
-        """A point beside the way from which ``beyond`` is clear, or None."""
-        (x, y), (ux, uy) = start, direction
-        for along in alongs:
-            for offset in np.arange(1.0, 5.01, 0.25):
-                for side in (1.0, -1.0):
-                    w = (x + along * ux - side * offset * uy, y + along * uy + side * offset * ux)
-                    if math.hypot(w[0] - x, w[1] - y) > MAX_DRIVE:
-                        continue
-                    if self._blocked((x, y), w, solid_only=True) is None and \
-                            self._blocked(w, beyond, solid_only=True) is None:
-                        return w, side, beyond
-        return None
-
-    def _two_waypoints(self, start, beyond, direction, near, far):
-        """
-        Two points beside the way (out, along the obstacle, back) for obstacles too long for
-        one: each leg one drive, every leg clear of solid obstacles; None if there are none.
-        """
-        (x, y), (ux, uy) = start, direction
-        offsets = np.arange(1.0, 5.01, 0.5)
-        for side in (1.0, -1.0):
-            for along1 in (near / 2, 0.0):
-                for off1 in offsets:
-                    w1 = (x + along1 * ux - side * off1 * uy, y + along1 * uy + side * off1 * ux)
-                    if math.hypot(w1[0] - x, w1[1] - y) > MAX_DRIVE or \
-                            self._blocked((x, y), w1, solid_only=True) is not None:
-                        continue
-                    for along2 in (far, far + 1.0, (near + far) / 2):
-                        for off2 in offsets:
-                            w2 = (x + along2 * ux - side * off2 * uy,
-                                  y + along2 * uy + side * off2 * ux)
-                            if math.hypot(w2[0] - w1[0], w2[1] - w1[1]) > MAX_DRIVE:
-                                continue
-                            if self._blocked(w1, w2, solid_only=True) is None and \
-                                    self._blocked(w2, beyond, solid_only=True) is None:
-                                return [w1, w2, beyond]
-        return None
-
-    def _route_text(self, pose, points) -> str:
-        """Turn-and-drive words along ``points`` from ``pose``."""
-        parts, heading, here = [], pose[2], pose[:2]
-        for point in points:
-            dx, dy = point[0] - here[0], point[1] - here[1]
-            bearing = math.atan2(dy, dx)
-            parts += [self._turn_words(_wrap_deg(math.degrees(bearing - heading))),
-                      f'go forward {self._metres(math.hypot(dx, dy))} m']
-            heading, here = bearing, point
-        parts = [p for p in parts if p]
-        if len(parts) <= 2:
-            return ', '.join(parts)
-        joiner = self._say(', then ', ' and then ', ', ')
-        return ', '.join(parts[:-2]) + joiner + ' and '.join(parts[-2:])
-
-    def _around(self, pose, obstacle, distance, name) -> Answer:
-        x, y, yaw = pose
-        gx, gy = self.goal
-        length = math.hypot(gx - x, gy - y)
-        ux, uy = (gx - x) / length, (gy - y) / length
-        # Where the way leaves the obstacle behind.
-        s = distance
-        while s < length and obstacle.distance_to(x + s * ux, y + s * uy) < ROBOT_CLEARANCE:
-            s += 0.1
-        route = None
-        # Back on the way past the obstacle, out of the local map if nothing else is there,
-        # closer if something is; beside the obstacle, from its near edge to its middle; each
-        # leg must be one drive (the translator joins consecutive drives and bounds the sum).
-        for past in (PAST, 2.0, 1.0):
-            beyond = (x + min(s + past, length) * ux, y + min(s + past, length) * uy)
-            one = self._waypoint((x, y), beyond, (ux, uy),
-                                 (distance, (distance + s) / 2, max(distance - 1.0, 0.5)))
-            route = [one[0], beyond] if one is not None else None
-            if route is not None:
+        heading = math.atan2(self.goal[1] - y, self.goal[0] - x)
+        reach = 2.0 * HORIZON
+        for offset in sorted(np.radians(np.arange(-60, 61, 5)), key=abs):
+            end = (x + reach * math.cos(heading + offset), y + reach * math.sin(heading + offset))
+            if self._blocked((x, y), end) is None:
+                heading += offset
                 break
-        if route is None:
-            beyond = (x + min(s + PAST, length) * ux, y + min(s + PAST, length) * uy)
-            route = self._two_waypoints((x, y), beyond, (ux, uy), distance, s)
-        if route is None:
-            return Answer(self._say('back up 1 m', 'reverse 1 meter'), 'turn', name)
-        return Answer(self._route_text(pose, route), 'around', name)
+        turn = self._turn_words(_wrap_deg(math.degrees(heading - yaw)))
+        go = self._say(f'go straight through the {name}, about {MAX_TOLD:g} meters',
+                       f'drive through the {name}, {MAX_TOLD:g} m',
+                       f'push through the {name} for {MAX_TOLD:g} meters')
+        return Answer(self._then(turn, go), 'through', name, MAX_TOLD)
+
+    def _around(self, pose, obstacle, name) -> Answer:
+        """
+        Past a solid obstacle: the smallest turn and shortest drive (at most ``MAX_TOLD``)
+        after which the way on to the goal is clear of it; the policy drives that way. When no
+        short move clears it, the move that leaves the longest clear way on.
+        """
+        x, y, yaw = pose
+        best = None
+        for degrees in np.arange(-90, 91, 5):
+            heading = yaw + math.radians(degrees)
+            for d in np.arange(0.5, MAX_TOLD + 1e-9, 0.5):
+                end = (x + d * math.cos(heading), y + d * math.sin(heading))
+                if self._blocked((x, y), end) is not None:
+                    break
+                clear, room = self._clear_way(end, heading)
+                # Clear all the way on first, then with the most room (to a point), then the
+                # least said.
+                key = (-min(clear, HORIZON), -round(min(room, ROOMY_CLEARANCE), 1),
+                       abs(degrees) / 45.0 + d / MAX_TOLD)
+                if best is None or key < best[0]:
+                    best = (key, degrees, d)
+        if best is None:
+            return Answer(self._say('back up 1 m', 'reverse 1 meter'), 'turn', name, 1.0)
+        (clear, _, _), degrees, d = best
+        go = self._say(f'go forward {d:g} m', f'drive {d:g} meters forward',
+                       f'go ahead {d:g} m')
+        case = 'around' if -clear >= HORIZON else 'turn'
+        return Answer(self._then(self._turn_words(float(degrees)), go), case, name, d)
+
+    def _clear_way(self, start, heading):
+        """
+        ``(how far [m, to HORIZON], least room [m])`` the way on from ``start`` (facing
+        ``heading``, at rest) stays clear by ``PASS_CLEARANCE``, driven as the policy drives:
+        a goal seeker that turns toward the goal at the rates of its actions, under the
+        Husky's accelerations.
+        """
+        gx, gy = self.goal
+        (x, y), h = start, heading
+        v = omega = travelled = 0.0
+        room = math.inf
+        dt = 0.1
+        for _ in range(300):            # 30 s of driving at most
+            if travelled >= HORIZON or math.hypot(gx - x, gy - y) < 0.5:
+                return HORIZON, room
+            here = min((ob.distance_to(x, y) for ob in self.obstacles if ob.solid),
+                       default=math.inf)
+            if here < PASS_CLEARANCE:
+                return travelled, here
+            room = min(room, here)
+            bearing = math.atan2(gy - y, gx - x)
+            error = math.atan2(math.sin(bearing - h), math.cos(bearing - h))
+            target_omega = max(-0.5, min(0.5, error))
+            target_v = 0.8 if abs(error) < 0.2 else 0.6 if abs(error) < 1.0 else 0.0
+            v += max(-dt, min(dt, target_v - v))
+            omega += max(-dt, min(dt, target_omega - omega))
+            x, y, h = x + v * dt * math.cos(h), y + v * dt * math.sin(h), h + omega * dt
+            travelled += v * dt
+        return travelled, room

@@ -59,16 +59,18 @@ RAY_MASK = GROUP_SOLID | GROUP_PLIABLE
 @dataclasses.dataclass(frozen=True)
 class HuskyConfig(Settings):
     """
-    The simulated Clearpath Husky A200 (limits from Clearpath's ROS 2 platform configuration).
+    The simulated Clearpath Husky A200, with the limits of Clearpath's ROS 2 Jazzy platform
+    configuration (``clearpath_control/config/a200/control.yaml``: ``linear.x`` and
+    ``angular.z`` ``max_velocity`` 1.0, ``max_acceleration`` 1.0).
     """
 
     max_linear_speed: float = setting(1.0, 'Largest |v| the base accepts [m/s].', low=0.0,
                                       high=2.0)
     max_angular_speed: float = setting(1.0, 'Largest |omega| the base accepts [rad/s].',
                                        low=0.0, high=4.0)
-    max_linear_accel: float = setting(3.0, 'Linear acceleration limit [m/s^2].', low=0.1,
+    max_linear_accel: float = setting(1.0, 'Linear acceleration limit [m/s^2].', low=0.1,
                                       high=20.0)
-    max_angular_accel: float = setting(6.0, 'Angular acceleration limit [rad/s^2].', low=0.1,
+    max_angular_accel: float = setting(1.0, 'Angular acceleration limit [rad/s^2].', low=0.1,
                                        high=40.0)
     track: float = setting(0.555, 'Distance between left and right wheels [m].', low=0.1,
                            high=2.0)

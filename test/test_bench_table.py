@@ -28,6 +28,14 @@ def test_a_tiny_run_writes_the_table_the_checks_read(tmp_path, capsys):
     assert s3['remove']['success_rate'] == 1.0, 'told to go through, RE-MOVE gets there'
     assert s3['remove_no_feedback']['success_rate'] == 0.0
     assert s3['remove']['help_requests_per_episode'] >= 1.0
+    # Who drove: the policy most of the way, the answers short.
+    for name, scenario in report['scenarios'].items():
+        cell = scenario['remove']
+        assert 0.6 <= cell['policy_distance_fraction'] <= 1.0, (name, cell)
+        assert 0.0 < cell['told_distance_m'] <= 2.0 * cell['help_requests_per_episode']
+        assert cell['most_told_in_one_answer_m'] <= 2.0
+    trials = json.loads(out.with_name('table_trials.json').read_text())
+    assert all(h['instruction'] for r in trials if r['method'] == 'remove' for h in r['helps'])
     free = report['free_driving']
     assert free['distance_m'] >= 10.0 and report['false_help_per_100m'] >= 0.0
     md = out.with_suffix('.md').read_text()

@@ -79,10 +79,10 @@ def test_bad_demonstration_files_are_named(tmp_path):
 @pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
 def test_demonstrations_from_a_real_bag(tmp_path, storage):
     bag = tmp_path / f'drive_{storage}'
-    write_drive_bag(bag, seconds=6.0, storage=storage, topics={'scan': '/front/scan'})
+    write_drive_bag(bag, seconds=7.0, storage=storage, topics={'scan': '/front/scan'})
     demos = demonstrations_from_bag(bag, HUSKY, CostmapConfig(), scan_topic='/front/scan',
                                     goal=(14.0, 0.0))
-    assert 55 <= len(demos) <= 61                       # 10 Hz scans over 6 s
+    assert 65 <= len(demos) <= 71                       # 10 Hz scans over 7 s
     names = [demos.action_names[a] for a in demos.actions]
     assert names.count('forward') > len(names) / 2
     assert demos.goal_distances[0] > demos.goal_distances[-1]

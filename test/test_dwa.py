@@ -32,8 +32,9 @@ def planner_seeing(points, goal=(5.0, 0.0), pose=(0.0, 0.0, 0.0), config=None):
 def test_the_window_is_what_the_base_can_reach_in_one_period():
     planner = DWAPlanner(DWAConfig())
     vs, ws = planner.window((0.5, 0.0))
-    assert vs.min() == pytest.approx(0.5 - 3.0 * 0.05) and vs.max() == pytest.approx(0.65)
-    assert ws.min() == pytest.approx(-0.3) and ws.max() == pytest.approx(0.3)
+    # Clearpath's Jazzy A200 limits: 1 m/s^2 and 1 rad/s^2.
+    assert vs.min() == pytest.approx(0.5 - 1.0 * 0.05) and vs.max() == pytest.approx(0.55)
+    assert ws.min() == pytest.approx(-0.05) and ws.max() == pytest.approx(0.05)
     vs, ws = planner.window((1.0, 1.0))
     assert vs.max() == pytest.approx(1.0) and ws.max() == pytest.approx(1.0)
 
@@ -61,7 +62,7 @@ def test_the_circles_cover_the_whole_padded_footprint_and_little_more():
 def test_nothing_in_the_way_means_speeding_up_toward_the_goal():
     result = planner_seeing(np.zeros((0, 2))).plan((0.0, 0.0, 0.0), (0.3, 0.0))
     assert not result.blocked and result.has_path
-    assert result.v == pytest.approx(0.45) and abs(result.omega) < 0.05
+    assert result.v == pytest.approx(0.35) and abs(result.omega) < 0.05
 
 
 def test_a_wall_all_round_blocks_it():
@@ -76,7 +77,8 @@ def test_it_turns_toward_the_gap_the_plan_goes_through():
     planner = planner_seeing(points)
     assert planner.has_path((0.0, 0.0, 0.0))
     result = planner.plan((0.0, 0.0, 0.0), (0.5, 0.0))
-    assert not result.blocked and result.omega > 0.1
+    # As far left as 1 rad/s^2 allows in one period.
+    assert not result.blocked and result.omega == pytest.approx(0.05)
 
 
 def test_with_no_way_through_it_falls_back_to_the_straight_line_and_stops_at_the_wall():

@@ -147,7 +147,8 @@ def test_killing_the_policy_stops_the_base(tmp_path):
             assert spin_until(executor, lambda: odom[-1].twist.twist.linear.x == 0.0,
                               timeout_s=30)
             t_stop = odom[-1].header.stamp.sec + odom[-1].header.stamp.nanosec * 1e-9
-            assert t_stop - t_kill <= 0.5 + 1.0 / 3.0 + 0.1   # timeout + braking at 3 m/s^2
+            # Timeout, then braking from at most the top speed, 1 m/s, at 1 m/s^2.
+            assert t_stop - t_kill <= 0.5 + 1.0 / 1.0 + 0.1
             x = odom[-1].pose.pose.position.x
             spin_until(executor, lambda: False, timeout_s=2.0)
             assert odom[-1].pose.pose.position.x == pytest.approx(x, abs=1e-3)

@@ -3,6 +3,8 @@
 import pytest
 
 from remove_nav.core.actions import load_action_set
+from remove_nav.core.executor import told_distance
+from remove_nav.core.loop import LoopConfig
 from remove_nav.core.language import Translator
 from remove_nav.core.policy import EnsemblePolicy
 from remove_nav.episode import run_episode
@@ -28,6 +30,9 @@ def test_with_feedback_the_robot_asks_and_moves_on_to_the_goal(parts, scenario):
     assert result.helps and all(h.status == 'ok' for h in result.helps)
     assert result.helps[0].nearest_obstacle < 4.5, 'it asked with the obstacle in view'
     assert 'EXECUTING_FEEDBACK' in result.modes
+    # A short answer, and the policy drives on past the obstacle still in view.
+    assert len(result.helps) <= 2 and all(h.told_m <= 2.0 for h in result.helps)
+    assert result.policy_distance >= 0.6 * result.path_length
 
 
 def test_without_feedback_it_stops_when_it_asks_and_never_gets_there(parts):
@@ -36,6 +41,18 @@ def test_without_feedback_it_stops_when_it_asks_and_never_gets_there(parts):
         result = run_episode(world, policy, monitor, translator=None, seed=0)
     assert not result.reached and not result.collided
     assert len(result.helps) == 1 and result.modes[-1] == 'WAITING_FOR_HELP'
+
+
+def test_unanswered_with_a_help_timeout_it_moves_on_by_itself(parts):
+    policy, monitor, _ = parts
+    with HuskyWorld(load_scenario('tree'), seed=0) as world:
+        waiting = run_episode(world, policy, monitor, translator=None, seed=0, give_up_s=20.0)
+    with HuskyWorld(load_scenario('tree'), seed=0) as world:
+        moving_on = run_episode(world, policy, monitor, translator=None, seed=0,
+                                config=LoopConfig(help_timeout_s=5.0), give_up_s=20.0)
+    first = moving_on.modes.index('WAITING_FOR_HELP')
+    assert 'NAVIGATING' in moving_on.modes[first:]
+    assert moving_on.path_length > waiting.path_length + 2.0
 
 
 def test_the_operator_speaks_words_the_translator_takes():
@@ -51,3 +68,7 @@ def test_the_operator_speaks_words_the_translator_takes():
                 assert '_' not in answer.text and '[' not in answer.text
                 got = translator.translate(answer.text)
                 assert got.status == 'ok', (answer.text, got.error)
+                # What a person standing there says: one or two clauses, 2 m at most.
+                assert len(got.steps) <= 2, answer.text
+                told = told_distance(translator.action_set, got.steps)
+                assert told <= 2.0 and told == pytest.approx(answer.told_m), answer.text

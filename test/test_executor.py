@@ -24,16 +24,21 @@ class Unicycle:
     The lag stands in for a real base that does not reach the commanded speed at once.
     """
 
-    def __init__(self, x=0.0, y=0.0, yaw=0.0, lag_s=0.0):
+    def __init__(self, x=0.0, y=0.0, yaw=0.0, lag_s=0.0, accel=None):
         self.x, self.y, self.yaw = x, y, yaw
         self.v = self.omega = 0.0
         self.lag_s = lag_s
+        self.accel = accel          # (linear [m/s^2], angular [rad/s^2]) limits, or None
         self.travelled = 0.0
 
     def step(self, v_cmd, omega_cmd, dt=DT):
         alpha = 1.0 if self.lag_s == 0 else min(1.0, dt / self.lag_s)
-        self.v += alpha * (v_cmd - self.v)
-        self.omega += alpha * (omega_cmd - self.omega)
+        dv, dw = alpha * (v_cmd - self.v), alpha * (omega_cmd - self.omega)
+        if self.accel is not None:
+            dv = max(-self.accel[0] * dt, min(self.accel[0] * dt, dv))
+            dw = max(-self.accel[1] * dt, min(self.accel[1] * dt, dw))
+        self.v += dv
+        self.omega += dw
         self.x += self.v * math.cos(self.yaw) * dt
         self.y += self.v * math.sin(self.yaw) * dt
         self.travelled += abs(self.v) * dt
@@ -79,6 +84,23 @@ def test_forward_with_a_lagging_base_does_not_overshoot(husky):
     for _ in range(20):                      # the base coasts to a stop after the last command
         robot.step(0.0, 0.0)
     assert robot.x == pytest.approx(2.0, abs=0.05)
+
+
+@pytest.mark.parametrize('steps, check', [
+    ([{'action': 'forward', 'amount': 2.0}], lambda r: abs(r.x - 2.0)),
+    ([{'action': 'forward', 'amount': 0.5}], lambda r: abs(r.x - 0.5)),
+    ([{'action': 'turn_left', 'amount': 90.0}], lambda r: abs(math.degrees(r.yaw) - 90.0) / 50),
+])
+def test_it_brakes_in_time_for_clearpath_s_jazzy_accelerations(husky, steps, check):
+    # Clearpath's Jazzy A200 controller: 1 m/s^2 and 1 rad/s^2.
+    executor = StepExecutor(husky)
+    executor.start(steps)
+    robot = Unicycle(accel=(1.0, 1.0))
+    final, _ = run(executor, robot)
+    assert final.finished
+    for _ in range(40):                      # whatever it still carries once it is done
+        robot.step(0.0, 0.0)
+    assert check(robot) < 0.03               # 3 cm, or 1.5 degrees (4 cm without braking)
 
 
 def test_backward_drives_backwards(husky):

@@ -88,7 +88,7 @@ def test_answers_cmd_vel_and_stops_on_timeout(sim_graph):
     t_last = probe.sim_time
     assert spin_until(executor, lambda: probe.odoms[-1].twist.twist.linear.x == 0.0)
     stopped_at = conversions.to_seconds(probe.odoms[-1].header.stamp)
-    assert stopped_at - t_last < 0.5 + 1.0 / 3.0 + 0.1   # timeout + deceleration at 3 m/s^2
+    assert stopped_at - t_last < 0.5 + 0.5 / 1.0 + 0.1   # timeout + deceleration at 1 m/s^2
     x_stop = probe.odoms[-1].pose.pose.position.x
     spin_until(executor, lambda: probe.sim_time > stopped_at + 1.0)
     assert probe.odoms[-1].pose.pose.position.x == pytest.approx(x_stop, abs=1e-6)

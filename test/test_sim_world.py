@@ -70,10 +70,10 @@ def test_robot_never_sees_its_own_body(tmp_path):
 
 def test_scan_turns_with_the_robot(tmp_path):
     with world_with(tmp_path, [WALL_AHEAD]) as world:
-        for _ in range(15):
+        for _ in range(20):                       # 1 s: the turn rate ramps up at 1 rad/s^2
             world.step(0.0, 1.0, 0.05)
         _, _, yaw = world.pose()
-        assert 0.5 < yaw < 0.8
+        assert 0.4 < yaw < 0.6
         scan = world.scan()
         # The wall's normal (world +x) now points at -yaw in the robot frame; straight ahead
         # the beam meets the wall at an angle.
@@ -105,10 +105,10 @@ def test_solid_object_stops_the_robot_with_a_collision(tmp_path):
 
 def test_odometry_follows_commanded_motion(tmp_path):
     with world_with(tmp_path) as world:
-        for _ in range(40):                      # 2 s at 0.5 m/s, acceleration limit 3 m/s^2
+        for _ in range(40):                      # 2 s at 0.5 m/s, acceleration limit 1 m/s^2
             world.step(0.5, 0.0, 0.05)
         x, y, _ = world.pose()
-        ramp_loss = 0.5 * 0.5 / 3.0 / 2          # distance lost while accelerating
+        ramp_loss = 0.5 * 0.5 / 1.0 / 2          # distance lost while accelerating
         assert x == pytest.approx(1.0 - ramp_loss, abs=0.01) and abs(y) < 1e-6
         assert world.velocity()[0] == pytest.approx(0.5, abs=1e-6)
     with world_with(tmp_path) as world:
@@ -117,8 +117,9 @@ def test_odometry_follows_commanded_motion(tmp_path):
             world.step(0.25 * radius, 0.25, 0.05)
         x, y, yaw = world.pose()
         assert math.hypot(x, y - radius) == pytest.approx(radius, abs=0.03)
-        assert abs(abs(yaw) - math.pi) < 0.03
-        assert world.distance_travelled == pytest.approx(math.pi * radius, rel=0.02)
+        # Less the ramps at 1 m/s^2 and 1 rad/s^2: 0.25^2 / 2 rad and 0.5^2 / 2 m.
+        assert abs(abs(yaw) - (math.pi - 0.25 ** 2 / 2)) < 0.01
+        assert world.distance_travelled == pytest.approx(math.pi * radius - 0.125, rel=0.01)
 
 
 def test_commands_are_clamped_to_the_husky_limits(tmp_path):
@@ -137,7 +138,7 @@ def test_goal_reached_within_tolerance(tmp_path):
     path = write_scenario(tmp_path, goal={'x': 1.0, 'y': 0.0}, goal_tolerance=0.3)
     with HuskyWorld(load_scenario(path), seed=None) as world:
         assert not world.goal_reached
-        for _ in range(30):
+        for _ in range(40):
             world.step(0.5, 0.0, 0.05)
         assert world.goal_reached
 

@@ -53,6 +53,9 @@ PAPER = {
                           'remove_no_feedback': (0.951, 0.863, 0.769),
                           'remove': (1.298, 1.134, 1.093)},
 }
+NO_FEEDBACK_TIMEOUT_S = 5.0
+"""RE-MOVE without feedback: when nobody answers in this long, the robot moves on with its
+policy, as the paper's unanswered robot did (the node's default, help_timeout_s 0, waits)."""
 LABELS = {'dwa': 'DWA', 'remove_no_feedback': 'RE-MOVE without feedback', 'remove': 'RE-MOVE'}
 
 
@@ -144,18 +147,25 @@ def run_trial(task: Task) -> dict:
         if task.method == 'dwa':
             result = run_dwa_episode(world, seed=task.seed, give_up_s=task.give_up_s)
         else:
+            from remove_nav.core.loop import LoopConfig
             parts = _parts()
-            translator = parts['translator'] if task.method == 'remove' else None
-            result = run_episode(world, parts['policy'], parts['monitor'], translator,
-                                 seed=task.seed, give_up_s=task.give_up_s)
+            answered = task.method == 'remove'
+            config = LoopConfig(help_timeout_s=0.0 if answered else NO_FEEDBACK_TIMEOUT_S)
+            result = run_episode(world, parts['policy'], parts['monitor'],
+                                 parts['translator'] if answered else None, seed=task.seed,
+                                 config=config, give_up_s=task.give_up_s)
         obstacles = world.scenario.obstacles
+        helps = []
+        for h in result.helps:
+            helps.append(_help(obstacles, h.pose, h.time, h.reason, h.status, h.instruction))
+            helps[-1]['told_m'] = round(float(h.told_m), 3)
         record = _record(task, result.reached, result.collided, result.stuck, result.time,
-                         result.path_length, result.straight_line,
-                         [_help(obstacles, h.pose, h.time, h.reason, h.status, h.instruction)
-                          for h in result.helps])
+                         result.path_length, result.straight_line, helps)
+        record['policy_distance'] = round(float(result.policy_distance), 3)
         if task.keep_path:
             record.update(_scene(world, np.vstack([result.poses[::10, :2],
                                                    result.poses[-1:, :2]])))
+            record['path_modes'] = result.modes[::10] + result.modes[-1:]
     return record
 
 
@@ -250,6 +260,13 @@ def summarise(records: List[dict]) -> dict:
             'obstacle_ahead_when_asked_m':
                 float(np.median(asked)) if asked and np.isfinite(np.median(asked)) else None,
             'instructions_rejected': sum(h['status'] not in ('ok', '') for h in helps),
+            'policy_distance_fraction': float(np.mean(
+                [r.get('policy_distance', 0.0) / max(r['path_length'], 1e-9)
+                 for r in records])) if n else None,
+            'told_distance_m': float(np.mean([sum(h.get('told_m', 0.0) for h in r['helps'])
+                                              for r in records])) if n else None,
+            'most_told_in_one_answer_m': max((h.get('told_m', 0.0) for h in helps),
+                                             default=0.0),
         })
     else:
         cell['help_requests_per_episode'] = 0.0
@@ -302,7 +319,10 @@ def markdown(report: dict) -> str:
              ('false_help_requests', f'false requests (nothing within {FALSE_WITHIN_M:g} m '
                                      'ahead)'),
              ('obstacle_ahead_when_asked_m', 'obstacle ahead when asked [m, median]'),
-             ('instructions_rejected', 'instructions rejected'))
+             ('instructions_rejected', 'instructions rejected'),
+             ('policy_distance_fraction', 'path driven by the policy (fraction)'),
+             ('told_distance_m', 'driving the answers asked for [m / episode]'),
+             ('most_told_in_one_answer_m', 'most driving asked for in one answer [m]'))
     for key, label in query:
         lines.append(f'| {label} | {LABELS["remove"]} | '
                      + ' | '.join(_fmt(sc[s]['remove'].get(key)) if 'remove' in sc[s] else '-'
@@ -396,6 +416,15 @@ def figure(report: dict, records: List[dict], path: pathlib.Path):
             ax.plot(track[:, 0], track[:, 1], color=colours[m],
                     lw=4 if m == 'remove_no_feedback' else 2,
                     label=f'{LABELS[m]}: {outcome}')
+            modes = r.get('path_modes')
+            if m == 'remove' and modes:
+                # Who drove: the operator's steps drawn over the policy's path.
+                told = np.array([mode == 'EXECUTING_FEEDBACK' for mode in modes[:-1]])
+                for k in np.nonzero(told)[0]:
+                    ax.plot(track[k:k + 2, 0], track[k:k + 2, 1], color='#2ca02c', lw=3.5,
+                            solid_capstyle='round',
+                            label="RE-MOVE: the operator's steps" if k == told.argmax()
+                            else None)
             for h in r['helps']:
                 ax.plot(h['pose'][0], h['pose'][1], 'v', color=colours[m], ms=8,
                         markeredgecolor='k')

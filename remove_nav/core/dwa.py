@@ -35,8 +35,9 @@ class DWAConfig(Settings):
     min_vel_x: float = setting(0.0, 'Smallest forward speed [m/s]; 0: no reversing.',
                                low=-5.0, high=5.0)
     max_vel_theta: float = setting(1.0, 'Largest |omega| [rad/s].', low=0.0, high=5.0)
-    acc_lim_x: float = setting(3.0, 'Linear acceleration limit [m/s^2].', low=0.01, high=50.0)
-    acc_lim_theta: float = setting(6.0, 'Angular acceleration limit [rad/s^2].', low=0.01,
+    acc_lim_x: float = setting(1.0, 'Linear acceleration limit [m/s^2] (Husky A200, Jazzy).',
+                               low=0.01, high=50.0)
+    acc_lim_theta: float = setting(1.0, 'Angular acceleration limit [rad/s^2].', low=0.01,
                                    high=100.0)
     control_period: float = setting(0.05, 'Time the window spans: one control period [s].',
                                     low=0.001, high=1.0)

@@ -41,6 +41,11 @@ class ExecutorConfig(Settings):
         1.0, 'Largest |v| the executor ever commands [m/s].', low=0.01, high=5.0)
     max_angular_speed: float = setting(
         1.0, 'Largest |omega| the executor ever commands [rad/s].', low=0.01, high=5.0)
+    max_linear_accel: float = setting(
+        1.0, 'Deceleration the base manages [m/s^2] (Husky A200, Jazzy): a step brakes in '
+        'time to stop at its end.', low=0.05, high=20.0)
+    max_angular_accel: float = setting(
+        1.0, 'Angular deceleration the base manages [rad/s^2].', low=0.05, high=40.0)
     distance_tolerance_m: float = setting(
         0.02, 'A metres step is complete when less than this remains [m].', low=0.001, high=0.5)
     angle_tolerance_deg: float = setting(
@@ -164,6 +169,17 @@ def normalise_steps(action_set: ActionSet, steps: Iterable) -> Tuple[Step, ...]:
         raise StepError(f'the sequence would take {total_s:.1f} s, more than the '
                         f'{action_set.name} action set allows ({action_set.max_duration_s} s)')
     return tuple(out)
+
+
+def told_distance(action_set: ActionSet, steps: Iterable) -> float:
+    """
+    The metres of driving a sequence asks for (every step measured in metres, default
+    amounts filled in) [m].
+
+    :raises StepError: for an invalid sequence.
+    """
+    return float(sum(s.amount for s in normalise_steps(action_set, steps)
+                     if action_set[s.action].unit == 'm'))
 
 
 @dataclasses.dataclass
@@ -341,6 +357,17 @@ class StepExecutor:
                                                          remaining / taper))
         scale = self._speed_scale(action) * fraction
         v, omega = action.v * scale, action.omega * scale
+        # Never faster than the base can still stop from before the step's end.
+        if action.unit == 'm' and v:
+            brake = math.sqrt(2.0 * cfg.max_linear_accel * remaining)
+            floor = cfg.min_speed_fraction * abs(action.v)
+            v = math.copysign(min(abs(v), max(brake, floor)), v)
+            omega = action.omega * abs(v / action.v)
+        elif action.unit == 'deg' and omega:
+            brake = math.sqrt(2.0 * cfg.max_angular_accel * math.radians(remaining))
+            floor = cfg.min_speed_fraction * abs(action.omega)
+            omega = math.copysign(min(abs(omega), max(brake, floor)), omega)
+            v = action.v * abs(omega / action.omega)
         if action.unit == 'm' and action.omega == 0.0 and cfg.heading_gain > 0.0:
             error = _wrap(self._state.start_pose[2] - self._state.last_pose[2])
             omega = cfg.heading_gain * error

@@ -28,6 +28,7 @@ from typing import Any, List, Optional, Tuple
 from remove_nav.core import husky
 from remove_nav.core.costmap import CostmapBuilder, CostmapConfig, ScanError
 from remove_nav.core.executor import ExecutorConfig, StepExecutor
+from remove_nav.core.helped import HelpedObstacles
 from remove_nav.core.protocol import (EMERGENCY_STOP, Mode, NO_PROGRESS, ORIGIN_POLICY,
                                       policy_help, republished, UNCERTAINTY_ROSE)
 from remove_nav.core.safety import obstacle_in_path, ProgressWatch, velocity_limit
@@ -60,6 +61,9 @@ class LoopConfig(Settings):
                                         'without getting progress_distance closer to the goal '
                                         '[s]; 0 disables.', low=0.0, high=3600.0)
     progress_distance: float = setting(0.5, 'Progress that counts [m].', low=0.01, high=100.0)
+    help_timeout_s: float = setting(0.0, 'When nobody answers a help request this long, move '
+                                    'on with the policy [s]; 0: wait for ever (a real robot '
+                                    'should).', low=0.0, high=3600.0)
     body_half_length: float = setting(husky.HALF_LENGTH, 'Chassis front/back from base_link '
                                       '[m] (Husky A200: 0.5).', low=0.0, high=5.0)
     body_half_width: float = setting(husky.HALF_WIDTH, 'Chassis side from base_link [m] '
@@ -132,12 +136,38 @@ class Tick:
     hold: Optional[Tuple[str, str]] = None
 
 
+ARC_MARGIN = 0.15
+"""[m] beyond the straight strip ahead, what the emergency stop watches for an arc's corners."""
+
 HOLD_KEYS = ('no-odom', 'odom-stale', 'costmap-stale', 'unusable-input')
 """The keys of :attr:`Tick.hold`, one per kind of input problem."""
 
 
 class InputError(ValueError):
     """The policy cannot act on this input (say why); the loop holds still for the tick."""
+
+
+class NoMemory:
+    """An embodiment that remembers nothing of what it was helped with (the grid world)."""
+
+    def forget(self):
+        pass
+
+    def waiting(self, pose, obstacles):
+        pass
+
+    def helped(self):
+        pass
+
+    def unanswered(self):
+        pass
+
+    def executing(self, pose, obstacles):
+        pass
+
+    @staticmethod
+    def views(pose, obstacles, goal=None):
+        return obstacles, obstacles
 
 
 class HuskyEmbodiment:
@@ -158,6 +188,7 @@ class HuskyEmbodiment:
                                                   'policy manifest costmap')
         self._builder = CostmapBuilder(self.costmap)
         self.executor = StepExecutor(policy.action_set, config.executor)
+        self.memory = HelpedObstacles(self.costmap)
 
     @staticmethod
     def goal_distance(pose, goal) -> float:
@@ -177,8 +208,13 @@ class HuskyEmbodiment:
         """Why the command must not be sent (an obstacle in the path), or ''."""
         cfg = self.config
         v = command[0]
+        # The layer's obstacles are grown by the inflation radius already: across the path,
+        # only the part of the chassis' half-width beyond it is left to check, and a margin
+        # for the corners an arc swings out.
+        half_width = max(self.costmap.resolution, cfg.body_half_width
+                         - self.costmap.inflation_radius + ARC_MARGIN)
         if obstacle_in_path(obstacles, self.costmap, v, cfg.estop_distance,
-                            cfg.body_half_length, cfg.body_half_width):
+                            cfg.body_half_length, half_width):
             return (f'I stopped: something is within {cfg.estop_distance:g} m '
                     f'{"ahead" if v > 0 else "behind"}. Tell me how to get past it.')
         return ''
@@ -220,7 +256,10 @@ class RemoveLoop:
     # --- events ----------------------------------------------------------------------------
     def set_goal(self, goal, t: float) -> Optional[Transition]:
         """A new goal ``(x, y)`` [m] in the odometry frame: drive to it unless someone else is."""
-        self.goal = (float(goal[0]), float(goal[1]))
+        goal = (float(goal[0]), float(goal[1]))
+        if goal != self.goal:
+            self.body.memory.forget()
+        self.goal = goal
         if self.mode in (Mode.IDLE, Mode.GOAL_REACHED):
             return self._set(Mode.NAVIGATING, 'new goal', t)
         return None
@@ -241,6 +280,7 @@ class RemoveLoop:
         :raises StepError: for steps the executor cannot carry out (nothing changes).
         """
         steps = self.body.executor.start(steps)
+        self.body.memory.helped()
         self.instruction = str(instruction)
         return self._set(Mode.EXECUTING_FEEDBACK, f'{len(steps)} operator step(s)', t)
 
@@ -251,11 +291,21 @@ class RemoveLoop:
             return self._set(Mode.WAITING_FOR_HELP, 'cancelled by the operator', t)
         return None
 
-    def resume(self, t: float, reason: str = 'resumed by the operator') -> Optional[Transition]:
-        """Hand control back to the policy (also after a latched stop)."""
+    def resume(self, t: float, reason: str = 'resumed by the operator',
+               answered: bool = True) -> Optional[Transition]:
+        """
+        Hand control back to the policy (also after a latched stop).
+
+        :param answered: False when nobody answered (the help timeout): what the robot asked
+            about is not taken as known.
+        """
         if self.mode in (Mode.WAITING_FOR_HELP, Mode.EXECUTING_FEEDBACK) and \
                 self.goal is not None:
             self.body.executor.cancel('resumed')
+            if answered:
+                self.body.memory.helped()
+            else:
+                self.body.memory.unanswered()
             self.help = None
             return self._set(Mode.NAVIGATING, reason, t)
         return None
@@ -276,6 +326,12 @@ class RemoveLoop:
         self._transitions = []
         body, mode = self.body, self.mode
         if mode == Mode.WAITING_FOR_HELP:
+            timeout = self.config.help_timeout_s
+            if timeout > 0 and t - self.mode_since >= timeout:
+                self.resume(t, f'nobody answered in {timeout:g} s: moving on', answered=False)
+                return self._tick(t, body.zero)
+            if not self._stale_pose(t, pose, pose_stamp):
+                body.memory.waiting(pose, obstacles)
             repeat = None
             if self.help is not None and t - self._help_sent >= self.config.help_republish_s:
                 self._help_sent = t
@@ -287,7 +343,7 @@ class RemoveLoop:
         if hold:
             return self._tick(t, body.zero, hold=hold)
         if mode == Mode.EXECUTING_FEEDBACK:
-            return self._follow(t, pose)
+            return self._follow(t, pose, obstacles)
         return self._navigate(t, pose, obstacles, obstacles_stamp)
 
     def _stale_pose(self, t, pose, stamp) -> Optional[Tuple[str, str]]:
@@ -297,7 +353,8 @@ class RemoveLoop:
             return 'odom-stale', f'holding zero velocity: odometry is {t - stamp:.2f} s old'
         return None
 
-    def _follow(self, t, pose) -> Tick:
+    def _follow(self, t, pose, obstacles) -> Tick:
+        self.body.memory.executing(pose, obstacles)
         result = self.body.executor.update(pose, t)
         if result.finished:
             self.help = None
@@ -322,12 +379,16 @@ class RemoveLoop:
             return self._ask(t, pose, NO_PROGRESS, (
                 f'I have not got closer to the goal in {cfg.progress_timeout_s:g} s. Tell me '
                 'which way to go.'), 'no progress toward the goal')
+        # What the person helped with is known, and what is out of the way does not matter:
+        # neither is the policy's to see. The stop sees all but what the person had the robot
+        # drive through.
+        for_policy, for_stop = body.memory.views(pose, obstacles, self.goal)
         try:
-            decision = body.decide(pose, obstacles, self.goal, distance)
+            decision = body.decide(pose, for_policy, self.goal, distance)
         except InputError as exc:
             return self._tick(t, body.zero, hold=('unusable-input',
                                                   f'holding zero velocity: {exc}'))
-        why = body.blocked(obstacles, decision.command)
+        why = body.blocked(for_stop, decision.command)
         if why:
             return self._ask(t, pose, EMERGENCY_STOP, why, 'emergency stop: obstacle in the '
                              'path', decision)

@@ -16,7 +16,7 @@ from remove_nav.core.changepoint import (ChangepointConfig, ChangepointResult,
 from remove_nav.core.protocol import Mode, uncertainty_help
 from remove_nav.core.settings import setting, Settings
 
-CALIBRATED = ChangepointConfig(baseline=0.008388, baseline_scale=0.002243, eps_min=0.2,
+CALIBRATED = ChangepointConfig(baseline=0.001755, baseline_scale=0.000349, eps_min=0.2,
                                threshold=0.8)
 """
 The detector calibrated for the shipped policy by ``remove-nav calibrate`` (90 obstacle-free
