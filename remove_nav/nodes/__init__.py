@@ -31,41 +31,60 @@ class Reasons:
         return value
 
 
+def stop_before_exit(node, publisher, send_zero, wait_s: float = 0.5):
+    """
+    Send zero velocity as a node goes, and give it ``wait_s`` to be acknowledged by the base.
+    """
+    from rclpy.duration import Duration
+    try:
+        if not node.context.ok():
+            return
+        send_zero()
+        publisher.wait_for_all_acked(Duration(seconds=wait_s))
+    except Exception as exc:  # noqa: B902 going down: say why, never raise
+        node.get_logger().warn(f'could not send zero velocity on exit: {exc}')
+
+
 def run_node(factory, name, args=None, startup_errors=()):
     """
-    The Jazzy ``main`` of one node: init, build, spin until Ctrl-C or shutdown, clean up.
+    The Jazzy ``main`` of one node: init, build, spin until Ctrl-C, SIGTERM or shutdown, and
+    clean up with the context still usable, so a node's last words (the policy's zero
+    velocity) really go out.
 
-    A node that cannot start because of its configuration (a bad parameter, a missing model)
-    logs why and exits with status 2, instead of a traceback.
+    rclpy's own signal handler would shut the context down first; instead SIGINT and SIGTERM
+    set a flag the spin loop checks every 0.1 s, and a second signal during clean-up is
+    ignored. A node that cannot start because of its configuration (a bad parameter, a
+    missing model) logs why and exits with status 2, instead of a traceback.
 
     :param factory: builds the node (called after ``rclpy.init``).
     :param name: the node's name, for the start-up error.
     :param startup_errors: exception types, besides ``ConfigError``, that mean "cannot start".
     """
     import rclpy
-    from rclpy.executors import ExternalShutdownException
-    rclpy.init(args=args)
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stopping = []
+    previous = {sig: signal.signal(sig, lambda *_: stopping.append(sig))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         node = factory()
     except (ConfigError,) + tuple(startup_errors) as exc:
         rclpy.logging.get_logger(name).error(str(exc))
         rclpy.try_shutdown()
         raise SystemExit(2)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
-        try:
-            rclpy.spin(node)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        _ignore_interrupts()
-    except KeyboardInterrupt:
-        # rclpy's handler shuts the context down and passes Ctrl-C on to Python's: spin can
-        # end on the first and the KeyboardInterrupt land a moment later, here.
-        _ignore_interrupts()
+        while not stopping and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
     finally:
+        for sig in previous:
+            signal.signal(sig, signal.SIG_IGN)
         # Cleanup (zero velocity, closing the simulator) must not be cut short.
+        executor.remove_node(node)
         node.destroy_node()
+        executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
-
-
-def _ignore_interrupts():
-    signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -27,7 +27,7 @@ from remove_nav.core.dwa import DWAConfig, DWAPlanner, scan_points
 from remove_nav.core.safety import velocity_limit
 from remove_nav.core.settings import setting, Settings
 from remove_nav.core.protocol import Mode, state_payload, Topic
-from remove_nav.nodes import Reasons, run_node
+from remove_nav.nodes import Reasons, run_node, stop_before_exit
 from remove_nav.params import declare_settings
 
 BLOCKED = 'BLOCKED'
@@ -172,10 +172,7 @@ class DWABaselineNode(Node):
                            'no path through what the scans show: heading straight for the goal')
 
     def destroy_node(self):
-        try:
-            self._send(0.0, 0.0)
-        except Exception:  # noqa: B902 the context may already be shut down
-            pass
+        stop_before_exit(self, self.cmd_pub, lambda: self._send(0.0, 0.0))
         super().destroy_node()
 
 

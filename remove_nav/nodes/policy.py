@@ -31,7 +31,7 @@ from remove_nav.core.policy import EnsemblePolicy, PolicyFileError
 from remove_nav.core.protocol import (ACTION_SEQUENCE_SCHEMA, HELP_REQUEST_SCHEMA,
                                       state_payload, Topic)
 from remove_nav.core.settings import setting
-from remove_nav.nodes import Reasons, run_node
+from remove_nav.nodes import Reasons, run_node, stop_before_exit
 from remove_nav.params import declare_settings
 
 
@@ -199,10 +199,7 @@ class PolicyNode(Node):
         self._changed(*tick.transitions)
 
     def destroy_node(self):
-        try:
-            self._send(self.loop.body.zero)
-        except Exception:  # noqa: B902 the context may already be shut down
-            pass
+        stop_before_exit(self, self.cmd_pub, lambda: self._send(self.loop.body.zero))
         super().destroy_node()
 
 

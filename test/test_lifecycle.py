@@ -1,0 +1,118 @@
+"""
+Stopping as a Husky owner expects, every node its own process: zero velocity goes out before
+the policy exits on SIGINT or SIGTERM, and whole graphs exit within 2 s whatever the order.
+"""
+
+import signal
+import subprocess
+import time
+
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from nav_msgs.msg import OccupancyGrid, Odometry
+import numpy as np
+import pytest
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
+
+from remove_nav import conversions
+from remove_nav.core.costmap import (CostmapBuilder, CostmapConfig, costmap_to_occupancy_values,
+                                     map_origin)
+from rosutil import executor_with, ros_context, spin_until
+from test_end_to_end import graph, start
+
+pytestmark = [pytest.mark.slow, pytest.mark.ros]
+CFG = CostmapConfig()
+GOAL = (10.0, 0.0)
+
+
+class Base(Node):
+    """Plays the robot for a lone policy process: odometry, an empty cost map, a goal."""
+
+    def __init__(self, **kwargs):
+        super().__init__('base', **kwargs)
+        self.cmds = []
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.odom_pub = self.create_publisher(Odometry, 'odom', 10)
+        self.map_pub = self.create_publisher(OccupancyGrid, 'remove/costmap', 10)
+        self.goal_pub = self.create_publisher(PoseStamped, 'goal_pose', latched)
+        self.create_subscription(TwistStamped, 'cmd_vel', self.cmds.append, 50)
+        grid = CostmapBuilder(CFG).compose(np.zeros((CFG.size_cells,) * 2, np.float32),
+                                           (0.0, 0.0, 0.0), GOAL)
+        self._values = costmap_to_occupancy_values(grid, CFG)
+
+    def tick(self):
+        now = self.get_clock().now().nanoseconds * 1e-9
+        self.odom_pub.publish(conversions.odometry_msg(0.0, 0.0, 0.0, 0.0, 0.0, now))
+        self.map_pub.publish(conversions.occupancy_grid_msg(
+            self._values, CFG.size_cells, CFG.size_cells, CFG.resolution, map_origin(CFG), now,
+            'base_link'))
+        self.goal_pub.publish(conversions.pose_stamped_msg(*GOAL, 0.0, now))
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_the_policy_sends_zero_before_it_exits(tmp_path, sig):
+    proc = start('policy', 'use_sim_time:=false', log_dir=tmp_path)
+    try:
+        with ros_context() as context:
+            base = Base(context=context)
+            with executor_with(context, base) as executor:
+                driving = spin_until(executor, lambda: base.cmds and
+                                     base.cmds[-1].twist.linear.x > 0.3,
+                                     timeout_s=60, every=base.tick)
+                assert driving, (tmp_path / 'policy.log').read_text()[-2000:]
+                proc.send_signal(sig)
+                sent = time.monotonic()
+                # Its inputs stay fresh: only the exit can bring the zero.
+                spin_until(executor, lambda: proc.poll() is not None, timeout_s=5,
+                           every=base.tick)
+                exited = time.monotonic() - sent
+                spin_until(executor, lambda: False, timeout_s=0.3)
+        assert proc.poll() == 0, (tmp_path / 'policy.log').read_text()[-2000:]
+        assert exited < 2.0
+        last = base.cmds[-1].twist
+        assert (last.linear.x, last.angular.z) == (0.0, 0.0), 'the last command is a stop'
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+ORDERS = {
+    'all at once': None,
+    'simulator first': ['husky_sim', 'policy', 'costmap_builder', 'uncertainty_monitor',
+                        'language_feedback', 'scripted_operator'],
+    'simulator last': ['policy', 'scripted_operator', 'language_feedback',
+                       'uncertainty_monitor', 'costmap_builder', 'husky_sim'],
+    'shuffled': ['uncertainty_monitor', 'husky_sim', 'language_feedback', 'policy',
+                 'scripted_operator', 'costmap_builder'],
+}
+
+
+@pytest.mark.parametrize('order', list(ORDERS), ids=list(ORDERS))
+def test_whole_graphs_exit_within_2_s_in_any_order(tmp_path, order):
+    with graph(tmp_path, scenario='tree') as procs:
+        time.sleep(4.0)                    # running: the simulator steps, the policy drives
+        assert all(p.poll() is None for p in procs.values())
+        names = ORDERS[order] or list(procs)
+        took = {}
+        for k, name in enumerate(names):
+            # Ctrl-C for some, SIGTERM (what systemd and ros2 launch send) for others.
+            procs[name].send_signal(signal.SIGTERM if k % 2 else signal.SIGINT)
+            if ORDERS[order] is not None:
+                began = time.monotonic()
+                _wait(procs[name], 5.0)
+                took[name] = time.monotonic() - began
+        if ORDERS[order] is None:
+            began = time.monotonic()
+            for proc in procs.values():
+                _wait(proc, 5.0)
+            took = {'all': time.monotonic() - began}
+        codes = {name: p.poll() for name, p in procs.items()}
+    assert all(code == 0 for code in codes.values()), codes
+    assert max(took.values()) < 2.0, took
+
+
+def _wait(proc, timeout):
+    try:
+        proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        pass
