@@ -67,6 +67,7 @@
     progress_timeout_s: 15.0     # no progress toward the goal this long: ask for help [s]
     progress_distance: 0.5       # [m]
     help_timeout_s: 0.0          # nobody answers this long: move on with the policy; 0: wait
+    stopped_zeros: 3             # zeros on stopping, then quiet on cmd_vel (joystick can drive)
     body_half_length: 0.5        # [m] Husky A200
     body_half_width: 0.34        # [m]
     odom_frame: odom

@@ -75,7 +75,10 @@ def _nodes(context):
         # in, under the same remappings as the rest of the stack), the scripted operator for
         # the person: it answers help requests in words from the scenario's ground truth.
         GroupAction([
-            Node(package='remove_nav', executable='husky_sim', **common),
+            # The simulator makes sim time: it runs on the wall clock itself (its lockstep
+            # waits in wall time and would hang on a frozen /clock).
+            Node(package='remove_nav', executable='husky_sim',
+                 **dict(common, parameters=[stream.name])),
             Node(package='remove_nav', executable='scripted_operator',
                  condition=IfCondition(LaunchConfiguration('scripted_operator')), **common),
         ], condition=IfCondition(LaunchConfiguration('use_sim'))),

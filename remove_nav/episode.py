@@ -159,7 +159,9 @@ def run_episode(world: HuskyWorld, policy, monitor: Optional[MonitorConfig] = No
         command, driving = loop.body.zero, False
         if k > 0:
             tick = loop.step(t, pose, t, sensing.layer, sensing.stamp)
-            command, driving = tick.command, tick.mode == Mode.NAVIGATING
+            # Nothing sent: the base holds the last command, which was a stop.
+            command = tick.command if tick.command is not None else loop.body.zero
+            driving = tick.mode == Mode.NAVIGATING
             changed(*tick.transitions)
             asked = tick.help
             out = tick.policy_output

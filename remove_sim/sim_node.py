@@ -44,9 +44,10 @@ class SimNodeConfig(Settings):
                              'published every tick; must divide the physics rate.',
                              low=1.0, high=1000.0, read_only=True)
     lockstep_hz: float = setting(
-        0.0, 'Lockstep with the controller: at every 1/lockstep_hz of sim time wait for a '
-             'cmd_vel before going on (deterministic runs as fast as the whole graph allows); '
-             '0: free-running.', low=0.0, high=1000.0, read_only=True)
+        0.0, 'Lockstep with the controller: at every 1/lockstep_hz of sim time, while the '
+             'last cmd_vel drove the base, wait for the next before going on (runs as fast as '
+             'the whole graph allows); 0: free-running.', low=0.0, high=1000.0,
+        read_only=True)
     lockstep_timeout_s: float = setting(
         1.0, 'Longest wall-clock wait for a cmd_vel in lockstep; then the sim goes on (and '
              'the command timeout applies) [s].', low=0.01, high=60.0)
@@ -149,7 +150,9 @@ class HuskySimNode(Node):
         # Lockstep: run to the next control instant, then wait for the controller's command.
         while self.world.time + 1e-9 < self._next_control:
             self._advance()
-        if not self._cmd_seen and not self._free:
+        # A stopped controller may fall silent (the policy does, so a joystick can drive):
+        # wait for a command only while the last one drove the base.
+        if not self._cmd_seen and not self._free and self._cmd != (0.0, 0.0):
             now = self.get_clock().now().nanoseconds * 1e-9
             if self._waiting_since is None:
                 self._waiting_since = now

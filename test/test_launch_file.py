@@ -268,3 +268,14 @@ def test_the_rewritten_parameter_file_reaches_nodes_in_a_namespace(tmp_path):
                 node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
+
+
+def test_the_simulator_is_not_given_use_sim_time(source):
+    import ast
+    calls = [node for node in ast.walk(ast.parse(source)) if isinstance(node, ast.Call)
+             and any(k.arg == 'executable' and isinstance(k.value, ast.Constant)
+                     and k.value.value == 'husky_sim' for k in node.keywords)]
+    assert len(calls) == 1
+    # It makes sim time; on a frozen /clock its wall-clock lockstep wait would hang.
+    text = ast.get_source_segment(source, calls[0])
+    assert 'use_sim_time' not in text and 'parameters=[stream.name]' in text

@@ -116,3 +116,82 @@ def _wait(proc, timeout):
         proc.wait(timeout=timeout)
     except subprocess.TimeoutExpired:
         pass
+
+
+def test_the_emergency_stop_holds_until_the_operator_says_resume(tmp_path):
+    import json
+
+    from std_msgs.msg import Bool, String
+
+    procs = [start('policy', 'use_sim_time:=false', log_dir=tmp_path),
+             start('language_feedback', 'use_sim_time:=false', 'translator.llm.enabled:=false',
+                   log_dir=tmp_path)]
+    try:
+        with ros_context() as context:
+            base = Base(context=context)
+            states = []
+            latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            base.create_subscription(String, 'remove/state',
+                                     lambda m: states.append(json.loads(m.data)), latched)
+            estop = base.create_publisher(Bool, 'platform/emergency_stop', 10)
+            words = base.create_publisher(String, 'remove/instruction', 10)
+            with executor_with(context, base) as executor:
+                def moving():
+                    return base.cmds and base.cmds[-1].twist.linear.x > 0.3
+                assert spin_until(executor, moving, timeout_s=60, every=base.tick)
+                estop.publish(Bool(data=True))
+                pressed = time.monotonic()
+                assert spin_until(executor, lambda: base.cmds[-1].twist.linear.x == 0.0,
+                                  timeout_s=5, every=base.tick)
+                stopped_in = time.monotonic() - pressed
+                assert spin_until(executor, lambda: states and states[-1]['estop'],
+                                  timeout_s=5, every=base.tick)
+                assert states[-1]['mode'] == 'WAITING_FOR_HELP'
+                estop.publish(Bool(data=False))
+                spin_until(executor, lambda: False, timeout_s=1.5, every=base.tick)
+                assert not states[-1]['estop'] and 'resume' in states[-1]['reason']
+                assert not moving(), 'released, it stays still by itself'
+                assert spin_until(executor, lambda: words.get_subscription_count() > 0,
+                                  timeout_s=10, every=base.tick)
+                words.publish(String(data='resume'))
+                assert spin_until(executor, moving, timeout_s=10, every=base.tick)
+        # Within a control period (50 ms) and the time the messages take between processes.
+        assert stopped_in < 0.5
+    finally:
+        for proc in procs:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+                _wait(proc, 5.0)
+
+
+def test_waiting_it_falls_silent_on_cmd_vel_so_a_joystick_can_drive(tmp_path):
+    import json
+
+    from std_msgs.msg import String
+
+    proc = start('policy', 'use_sim_time:=false', log_dir=tmp_path)
+    try:
+        with ros_context() as context:
+            base = Base(context=context)
+            asks = base.create_publisher(String, 'remove/help_request', 10)
+            with executor_with(context, base) as executor:
+                assert spin_until(executor, lambda: base.cmds and
+                                  base.cmds[-1].twist.linear.x > 0.3, timeout_s=60,
+                                  every=base.tick)
+                asks.publish(String(data=json.dumps({
+                    'schema': 'remove/help_request/v1', 'stamp': 0.0, 'origin': 'monitor',
+                    'reason': 'uncertainty rose', 'message': 'test'})))
+                assert spin_until(executor, lambda: base.cmds[-1].twist.linear.x == 0.0,
+                                  timeout_s=5, every=base.tick)
+                spin_until(executor, lambda: False, timeout_s=0.5, every=base.tick)
+                heard = len(base.cmds)
+                # Inputs stay fresh for 2 s: a stopped policy says nothing more.
+                spin_until(executor, lambda: False, timeout_s=2.0, every=base.tick)
+                last_drive = max(k for k, c in enumerate(base.cmds) if c.twist.linear.x > 0.0)
+                zeros = base.cmds[last_drive + 1:]
+        assert len(base.cmds) == heard, 'silent while waiting'
+        assert 1 <= len(zeros) <= 3 and all(c.twist.linear.x == 0.0 for c in zeros)
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            _wait(proc, 5.0)

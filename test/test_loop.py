@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 
+from remove_nav.core.executor import StepError
 from remove_nav.core.loop import HuskyEmbodiment, LoopConfig, RemoveLoop
 from remove_nav.core.monitor import HelpMonitor
 from remove_nav.core.policy import EnsemblePolicy
@@ -62,6 +63,11 @@ def wall_ahead(cfg, x=0.65):
     return layer
 
 
+def still(tick):
+    """Nothing moves: a zero command, or (a stopped robot gone quiet) none at all."""
+    return tick.command in ((0.0, 0.0), None)
+
+
 def navigating(policy, **settings):
     loop, cfg = make(policy, **settings)
     transition = loop.set_goal(GOAL, 0.0)
@@ -80,7 +86,7 @@ def drive(loop, pose, t, layer, dt=0.05):
 def test_idle_until_a_goal_then_the_policy_drives_within_the_limits(policy):
     loop, cfg = make(policy, max_linear_speed=0.3, max_angular_speed=0.2)
     tick = loop.step(0.05, START, 0.05, free(cfg), 0.05)
-    assert tick.mode == Mode.IDLE and tick.command == (0.0, 0.0) and tick.decision is None
+    assert tick.mode == Mode.IDLE and still(tick) and tick.decision is None
     loop.set_goal(GOAL, 0.05)
     tick = loop.step(0.1, START, 0.1, free(cfg), 0.1)
     assert tick.mode == Mode.NAVIGATING and tick.policy_output is tick.decision
@@ -94,7 +100,7 @@ def test_the_goal_is_reached_first_even_without_a_cost_map_and_a_new_goal_drives
     tick = loop.step(1.0, (9.7, 0.1, 0.0), 1.0, None, None)
     assert tick.mode == Mode.GOAL_REACHED and tick.command == (0.0, 0.0)
     assert [t.mode for t in tick.transitions] == [Mode.GOAL_REACHED]
-    assert loop.step(1.05, (9.7, 0.1, 0.0), 1.05, free(cfg), 1.05).command == (0.0, 0.0)
+    assert still(loop.step(1.05, (9.7, 0.1, 0.0), 1.05, free(cfg), 1.05))
     assert loop.set_goal((20.0, 0.0), 1.1).mode == Mode.NAVIGATING
 
 
@@ -122,7 +128,7 @@ def test_the_emergency_stop_asks_latches_and_only_an_answer_releases_it(policy):
     # Latched: the way clears, the robot stays; the monitor's request changes nothing.
     for k in range(1, 25):
         tick = loop.step(1.0 + 0.05 * k, START, 1.0 + 0.05 * k, free(cfg), 1.0 + 0.05 * k)
-        assert tick.command == (0.0, 0.0) and tick.mode == Mode.WAITING_FOR_HELP
+        assert still(tick) and tick.mode == Mode.WAITING_FOR_HELP
     assert loop.on_help_request({'reason': UNCERTAINTY_ROSE, 'origin': 'monitor'}, 2.3) is None
     repeats = [loop.step(2.3 + 0.05 * k, START, 2.3, free(cfg), 2.3).repeat_help
                for k in range(30)]
@@ -141,7 +147,7 @@ def test_the_monitor_s_request_acts_on_the_next_tick_and_only_while_navigating(p
                                        'origin': 'monitor'}, 1.0)
     assert (transition.mode, transition.reason) == (Mode.WAITING_FOR_HELP, UNCERTAINTY_ROSE)
     tick = loop.step(1.05, START, 1.05, free(cfg), 1.05)
-    assert tick.command == (0.0, 0.0) and tick.help is None
+    assert still(tick) and tick.help is None
     # Our own re-publication, heard back on the topic, is no new request.
     assert loop.on_help_request({'reason': EMERGENCY_STOP, 'origin': ORIGIN_POLICY}, 1.1) is None
 
@@ -183,7 +189,7 @@ def test_cancel_and_resume(policy):
     loop.on_sequence([{'action': 'turn_left', 'amount': 90}], 0.5)
     assert loop.resume(0.6) is None, 'no goal to resume to'
     assert loop.cancel(0.7).mode == Mode.WAITING_FOR_HELP
-    assert loop.step(0.75, START, 0.75, free(cfg), 0.75).command == (0.0, 0.0)
+    assert still(loop.step(0.75, START, 0.75, free(cfg), 0.75))
     loop.set_goal(GOAL, 0.8)
     assert loop.mode == Mode.WAITING_FOR_HELP, 'a goal does not override a wait'
     assert loop.resume(0.9).reason == 'resumed by the operator'
@@ -253,3 +259,34 @@ def test_the_request_carries_the_schema_the_rise_and_the_pose():
     assert request['pose'] == {'x': 1.0, 'y': 2.0, 'yaw': 0.5}
     assert request['mean_after'] > 50 * request['mean_before']
     assert 'fold' in request['message']
+
+
+def test_the_emergency_stop_holds_until_resume_after_release(policy):
+    loop, cfg = navigating(policy)
+    loop.on_sequence([{'action': 'forward', 'amount': 1.0}], 0.5)
+    assert loop.on_estop(True, 1.0).reason == 'emergency stop pressed'
+    assert loop.estop and still(loop.step(1.05, START, 1.05, free(cfg), 1.05))
+    assert loop.resume(1.1) is None, 'not while it is pressed'
+    with pytest.raises(StepError, match='emergency stop'):
+        loop.on_sequence([{'action': 'forward', 'amount': 1.0}], 1.1)
+    assert 'say "resume"' in loop.on_estop(False, 2.0).reason
+    for k in range(40):               # released: still nothing moves
+        assert still(loop.step(2.0 + 0.05 * k, START, 2.0 + 0.05 * k, free(cfg),
+                               2.0 + 0.05 * k))
+    assert loop.resume(4.0).mode == Mode.NAVIGATING
+    assert loop.step(4.05, START, 4.05, free(cfg), 4.05).command[0] > 0.0
+
+
+def test_stopped_it_says_zero_a_few_times_then_nothing(policy):
+    loop, cfg = navigating(policy, stopped_zeros=3)
+    assert loop.step(1.0, START, 1.0, free(cfg), 1.0).command[0] > 0.0
+    loop.on_help_request({'reason': 'uncertainty rose', 'origin': 'monitor'}, 1.0)
+    commands = [loop.step(1.0 + 0.05 * k, START, 1.0 + 0.05 * k, free(cfg),
+                          1.0 + 0.05 * k).command for k in range(1, 41)]
+    assert commands[:3] == [(0.0, 0.0)] * 3 and set(commands[3:]) == {None}
+    loop.resume(3.1)
+    assert loop.step(3.15, START, 3.15, free(cfg), 3.15).command[0] > 0.0
+    # Stale input while driving is zero every tick, never silence.
+    stale = [loop.step(3.2 + 0.05 * k, START, 3.2 + 0.05 * k, free(cfg), 2.0).command
+             for k in range(10)]
+    assert stale == [(0.0, 0.0)] * 10

@@ -27,7 +27,7 @@ from typing import Any, List, Optional, Tuple
 
 from remove_nav.core import husky
 from remove_nav.core.costmap import CostmapBuilder, CostmapConfig, ScanError
-from remove_nav.core.executor import ExecutorConfig, StepExecutor
+from remove_nav.core.executor import ExecutorConfig, StepError, StepExecutor
 from remove_nav.core.helped import HelpedObstacles
 from remove_nav.core.protocol import (EMERGENCY_STOP, Mode, NO_PROGRESS, ORIGIN_POLICY,
                                       policy_help, republished, UNCERTAINTY_ROSE)
@@ -61,6 +61,10 @@ class LoopConfig(Settings):
                                         'without getting progress_distance closer to the goal '
                                         '[s]; 0 disables.', low=0.0, high=3600.0)
     progress_distance: float = setting(0.5, 'Progress that counts [m].', low=0.01, high=100.0)
+    stopped_zeros: int = setting(3, 'On stopping (waiting for help, goal reached, idle), send '
+                                 'this many zero commands, then nothing, so a person can drive '
+                                 'with a joystick or teleop on the same cmd_vel (as Nav2\'s '
+                                 'controller does).', low=1, high=1_000_000)
     help_timeout_s: float = setting(0.0, 'When nobody answers a help request this long, move '
                                     'on with the policy [s]; 0: wait for ever (a real robot '
                                     'should).', low=0.0, high=3600.0)
@@ -114,7 +118,8 @@ class Tick:
     What one control tick decided.
 
     :param command: what to send to the base, within the limits; the embodiment's zero unless
-        something may drive.
+        something may drive; None once a stopped robot has said stop ``stopped_zeros`` times
+        (send nothing).
     :param mode: the mode after the tick.
     :param transitions: the changes of mode during the tick, in order.
     :param help: the loop's own new help request (emergency stop, no progress), or None.
@@ -252,6 +257,9 @@ class RemoveLoop:
                                       self.config.progress_distance)
         self._help_sent = -math.inf
         self._transitions: List[Transition] = []
+        self._zeros = 0               # zero commands sent since the robot stopped
+        self.estop = False            # the platform's emergency stop is pressed
+        self._estop_latched = False   # pressed since the last resume: only "resume" releases
 
     # --- events ----------------------------------------------------------------------------
     def set_goal(self, goal, t: float) -> Optional[Transition]:
@@ -263,6 +271,22 @@ class RemoveLoop:
         if self.mode in (Mode.IDLE, Mode.GOAL_REACHED):
             return self._set(Mode.NAVIGATING, 'new goal', t)
         return None
+
+    def on_estop(self, pressed: bool, t: float) -> Optional[Transition]:
+        """
+        The platform's emergency stop (``platform/emergency_stop``): while pressed, zero and
+        nothing else; after release the robot stays still until the operator says "resume".
+        """
+        pressed = bool(pressed)
+        if pressed == self.estop:
+            return None
+        self.estop = pressed
+        if pressed:
+            self._estop_latched = True
+            self.body.executor.cancel('emergency stop pressed')
+            return self._set(Mode.WAITING_FOR_HELP, 'emergency stop pressed', t)
+        return self._set(Mode.WAITING_FOR_HELP,
+                         'emergency stop released: say "resume" to go on', t)
 
     def on_help_request(self, request: dict, t: float) -> Optional[Transition]:
         """The monitor asked for help: stop and wait (ignored unless the policy drives)."""
@@ -277,8 +301,12 @@ class RemoveLoop:
         Carry out the operator's steps from the next tick on, replacing any running ones.
 
         :param steps: ``[{'action': name, 'amount': number or None}, ...]``.
-        :raises StepError: for steps the executor cannot carry out (nothing changes).
+        :raises StepError: for steps the executor cannot carry out, or while the emergency
+            stop holds the robot (nothing changes).
         """
+        if self._estop_latched:
+            raise StepError('the emergency stop holds the robot: release it and say "resume" '
+                            'first')
         steps = self.body.executor.start(steps)
         self.body.memory.helped()
         self.instruction = str(instruction)
@@ -299,8 +327,11 @@ class RemoveLoop:
         :param answered: False when nobody answered (the help timeout): what the robot asked
             about is not taken as known.
         """
+        if self.estop:
+            return None               # still pressed: nothing moves
         if self.mode in (Mode.WAITING_FOR_HELP, Mode.EXECUTING_FEEDBACK) and \
                 self.goal is not None:
+            self._estop_latched = False
             self.body.executor.cancel('resumed')
             if answered:
                 self.body.memory.helped()
@@ -327,7 +358,7 @@ class RemoveLoop:
         body, mode = self.body, self.mode
         if mode == Mode.WAITING_FOR_HELP:
             timeout = self.config.help_timeout_s
-            if timeout > 0 and t - self.mode_since >= timeout:
+            if timeout > 0 and t - self.mode_since >= timeout and not self._estop_latched:
                 self.resume(t, f'nobody answered in {timeout:g} s: moving on', answered=False)
                 return self._tick(t, body.zero)
             if not self._stale_pose(t, pose, pose_stamp):
@@ -336,15 +367,20 @@ class RemoveLoop:
             if self.help is not None and t - self._help_sent >= self.config.help_republish_s:
                 self._help_sent = t
                 repeat = republished(self.help)
-            return self._tick(t, body.zero, repeat_help=repeat)
+            return self._tick(t, self._stopped(), repeat_help=repeat)
         if mode in (Mode.IDLE, Mode.GOAL_REACHED):
-            return self._tick(t, body.zero)
+            return self._tick(t, self._stopped())
         hold = self._stale_pose(t, pose, pose_stamp)
         if hold:
             return self._tick(t, body.zero, hold=hold)
         if mode == Mode.EXECUTING_FEEDBACK:
             return self._follow(t, pose, obstacles)
         return self._navigate(t, pose, obstacles, obstacles_stamp)
+
+    def _stopped(self):
+        """A stopped robot's command: zero a few times, then nothing."""
+        self._zeros += 1
+        return self.body.zero if self._zeros <= self.config.stopped_zeros else None
 
     def _stale_pose(self, t, pose, stamp) -> Optional[Tuple[str, str]]:
         if pose is None:
@@ -405,6 +441,7 @@ class RemoveLoop:
     # --- bookkeeping -----------------------------------------------------------------------
     def _set(self, mode: Mode, reason: str, t: float) -> Transition:
         self.mode, self.mode_reason, self.mode_since = mode, reason, float(t)
+        self._zeros = 0
         # Whoever takes over, the no-progress watch starts again.
         self.progress.restart()
         transition = Transition(float(t), mode, reason)

@@ -46,6 +46,7 @@ class Topic:
     FEEDBACK = 'remove/feedback'
     STATE = 'remove/state'
     SIM_STATUS = 'remove/sim/status'
+    EMERGENCY_STOP = 'platform/emergency_stop'
 
 
 # Reasons a help request gives (``reason``), and who made it (``origin``).
@@ -105,15 +106,16 @@ def republished(request: Mapping[str, Any]) -> dict:
 
 
 def state_payload(mode: Mode, since: float, reason: str, goal=None, steps: Sequence = (),
-                  instruction: str = '') -> dict:
+                  instruction: str = '', estop: bool = False) -> dict:
     """
     The ``remove/state/v1`` payload.
 
     :param steps: the operator's steps being executed (``[{'action', 'amount'}]``), shown
         only in EXECUTING_FEEDBACK.
+    :param estop: the platform's emergency stop is pressed.
     """
     payload = {'schema': STATE_SCHEMA, 'mode': str(mode), 'since': float(since),
-               'reason': reason}
+               'reason': reason, 'estop': bool(estop)}
     if goal is not None:
         payload['goal'] = {'x': float(goal[0]), 'y': float(goal[1])}
     if mode == Mode.EXECUTING_FEEDBACK:

@@ -30,7 +30,8 @@ def render(kind: str, payload: dict) -> str:
     if kind == 'feedback':
         status = payload.get('status', '?')
         return f'[{status}] {payload.get("message", "")}'
-    return f'(robot is {payload.get("mode", "?")}: {payload.get("reason", "")})'
+    stop = 'EMERGENCY STOP PRESSED; ' if payload.get('estop') else ''
+    return f'({stop}robot is {payload.get("mode", "?")}: {payload.get("reason", "")})'
 
 
 class OperatorConsoleNode(Node):

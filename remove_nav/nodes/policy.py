@@ -20,8 +20,8 @@ from typing import Optional
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile
-from std_msgs.msg import String
+from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile
+from std_msgs.msg import Bool, String
 
 from remove_nav import conversions
 from remove_nav.core.costmap import obstacle_layer_from_occupancy
@@ -82,6 +82,9 @@ class PolicyNode(Node):
         self.create_subscription(PoseStamped, Topic.GOAL, self._on_goal, 10)
         self.create_subscription(String, Topic.HELP_REQUEST, self._on_help, 10)
         self.create_subscription(String, Topic.ACTION_SEQUENCE, self._on_sequence, 10)
+        # Best effort matches the platform's sensor-data publisher and a reliable one alike.
+        self.create_subscription(Bool, Topic.EMERGENCY_STOP, self._on_estop,
+                                 qos_profile_sensor_data)
         self.create_timer(1.0 / cfg.control_hz, self._on_tick)
         self._publish_state()
         self.get_logger().info(
@@ -100,7 +103,7 @@ class PolicyNode(Node):
         """The ``remove/state/v1`` payload."""
         loop = self.loop
         return state_payload(loop.mode, loop.mode_since, loop.mode_reason, loop.goal,
-                             loop.steps, loop.instruction)
+                             loop.steps, loop.instruction, loop.estop)
 
     def _publish_state(self):
         self.state_pub.publish(conversions.json_msg(self.state()))
@@ -148,6 +151,14 @@ class PolicyNode(Node):
         self.get_logger().info(f'new goal ({goal[0]:.2f}, {goal[1]:.2f})')
         self._changed(self.loop.set_goal(goal, self.now()))
 
+    def _on_estop(self, msg):
+        transition = self.loop.on_estop(msg.data, self.now())
+        if transition is not None:
+            if msg.data:
+                self._send(self.loop.body.zero)          # at once, not at the next tick
+                self.get_logger().warn('emergency stop pressed: holding zero velocity')
+            self._changed(transition)
+
     def _on_help(self, msg):
         request = self.reasons.accept('help-bad', 'help request', conversions.parse_json_msg,
                                       msg, HELP_REQUEST_SCHEMA)
@@ -192,7 +203,8 @@ class PolicyNode(Node):
         if out is not None:
             self.uncertainty_pub.publish(conversions.uncertainty_msg(
                 out.epistemic, out.aleatoric, out.total, now, self.config.base_frame))
-        self._send(tick.command)
+        if tick.command is not None:      # a stopped robot falls silent after a few zeros
+            self._send(tick.command)
         for request in (tick.help, tick.repeat_help):
             if request is not None:
                 self.help_pub.publish(conversions.json_msg(request))
