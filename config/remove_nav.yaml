@@ -82,6 +82,7 @@
       slowdown_distance_m: 0.3
       slowdown_angle_deg: 20.0
       min_speed_fraction: 0.15
+      through_speed_fraction: 0.5  # a drive the person said goes through something: slower
       heading_gain: 1.0          # [1/s] straight steps hold their heading
       time_limit_factor: 2.0     # a step fails after factor x nominal + margin
       time_limit_margin_s: 2.0   # [s]

@@ -207,7 +207,7 @@ def _answer(loop, operator, translator, event, pose, t, changed) -> bool:
         changed(loop.cancel(t))
         return True
     if translation.steps:
-        changed(loop.on_sequence(translation.steps, t, answer.text))
+        changed(loop.on_sequence(translation.steps, t, answer.text, translation.through))
         event.told_m = told_distance(translator.action_set, translation.steps)
     return False
 

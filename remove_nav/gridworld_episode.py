@@ -88,6 +88,7 @@ class GridCommand:
     move: Optional[str]
     status: str
     reason: str = ''
+    step_index: int = 0
 
     @property
     def done(self) -> bool:
@@ -104,11 +105,14 @@ class GridStepExecutor:
     def __init__(self, action_set):
         self.action_set = action_set
         self.steps: Tuple[Step, ...] = ()
-        self._queue: List[str] = []
+        self.through = frozenset()
+        self._queue: List[Tuple[int, str]] = []
 
-    def start(self, steps) -> Tuple[Step, ...]:
+    def start(self, steps, through=()) -> Tuple[Step, ...]:
         self.steps = normalise_steps(self.action_set, steps)
-        self._queue = [s.action for s in self.steps for _ in range(int(round(s.amount)))]
+        self.through = frozenset(through)
+        self._queue = [(i, s.action) for i, s in enumerate(self.steps)
+                       for _ in range(int(round(s.amount)))]
         return self.steps
 
     def cancel(self, reason: str = 'cancelled'):
@@ -117,8 +121,8 @@ class GridStepExecutor:
     def update(self, cell, t) -> GridCommand:
         if not self._queue:
             return GridCommand(None, FINISHED)
-        move = self._queue.pop(0)
-        return GridCommand(move, RUNNING if self._queue else FINISHED)
+        index, move = self._queue.pop(0)
+        return GridCommand(move, RUNNING if self._queue else FINISHED, '', index)
 
 
 class GridEmbodiment:

@@ -51,6 +51,7 @@ from remove_nav.core.executor import StepError
 from remove_nav.core.loop import HuskyEmbodiment, LoopConfig, RemoveLoop
 from remove_nav.core.monitor import HelpMonitor, MonitorConfig
 from remove_nav.core.paths import config_dir
+from remove_nav.core.protocol import through_indices
 from remove_nav.core.settings import ConfigError
 from remove_nav.core.transport import obstacle_layer_as_sent
 from remove_nav.runlog import (CostmapSnapshot, fill_poses, finish_path, HelpRequest,
@@ -315,7 +316,8 @@ class _Replay:
             return self.loop.resume(t)
         try:
             return self.loop.on_sequence(payload.get('steps', []), t,
-                                         payload.get('instruction', ''))
+                                         payload.get('instruction', ''),
+                                         through_indices(payload))
         except StepError:
             return None
 

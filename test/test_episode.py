@@ -72,3 +72,17 @@ def test_the_operator_speaks_words_the_translator_takes():
                 assert len(got.steps) <= 2, answer.text
                 told = told_distance(translator.action_set, got.steps)
                 assert told <= 2.0 and told == pytest.approx(answer.told_m), answer.text
+
+
+def test_a_misjudged_answer_does_not_drive_it_into_the_tree(parts, monkeypatch):
+    from remove_sim import operator as operator_module
+    policy, monitor, translator = parts
+    # A person who misjudges the distance: the tree is 2 m ahead when it asks.
+    monkeypatch.setattr(operator_module.ScriptedOperator, 'answer',
+                        lambda self, pose: operator_module.Answer('go forward 4 meters',
+                                                                  'clear', 'tree', 4.0))
+    with HuskyWorld(load_scenario('tree'), seed=3) as world:
+        result = run_episode(world, policy, monitor, translator, seed=3, max_helps=1,
+                             give_up_s=10.0)
+    assert not result.collided
+    assert [h.reason for h in result.helps][:2] == ['uncertainty rose', 'emergency stop']

@@ -372,3 +372,16 @@ def test_translation_is_frozen(translators):
     got = translators['grid'].translate('go up')
     with pytest.raises(dataclasses.FrozenInstanceError):
         got.status = 'rejected'
+
+
+@pytest.mark.parametrize('text, through', [
+    ('drive through the table cloth, 2 m', (0,)),
+    ('push through the curtain for 2 meters', (0,)),
+    ('turn right 8 degrees, then go straight through the table cloth, about 2 meters', (1,)),
+    ('go forward 1 m then go through the curtain 2 m', (1,)),
+    ('go past the crate 2 m', ()),
+    ('go forward 2 m', ()),
+])
+def test_the_steps_that_drive_through_something_are_marked(text, through):
+    got = Translator(load_action_set('husky')).translate(text)
+    assert got.status == 'ok' and got.through == through, (got.steps, got.through)

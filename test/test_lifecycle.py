@@ -89,8 +89,13 @@ ORDERS = {
 
 @pytest.mark.parametrize('order', list(ORDERS), ids=list(ORDERS))
 def test_whole_graphs_exit_within_2_s_in_any_order(tmp_path, order):
-    with graph(tmp_path, scenario='tree') as procs:
-        time.sleep(4.0)                    # running: the simulator steps, the policy drives
+    with graph(tmp_path, scenario='tree') as procs, ros_context() as context:
+        # Every node up (a signal during Python's imports is the interpreter's, not ours).
+        probe = Node('probe', context=context)
+        with executor_with(context, probe) as executor:
+            assert spin_until(executor, lambda: set(procs) <= set(probe.get_node_names()),
+                              timeout_s=60)
+            spin_until(executor, lambda: False, timeout_s=2.0)   # the policy drives
         assert all(p.poll() is None for p in procs.values())
         names = ORDERS[order] or list(procs)
         took = {}

@@ -162,7 +162,7 @@ def test_the_operator_s_steps_are_carried_out_then_the_policy_moves_on(policy):
     pose, t, reasons = START, 1.0, []
     for _ in range(200):
         t += 0.05
-        tick, pose = drive(loop, pose, t, wall_ahead(cfg))   # no stop for the operator's steps
+        tick, pose = drive(loop, pose, t, free(cfg))
         assert tick.policy_output is None or tick.mode == Mode.NAVIGATING
         reasons += [tr.reason for tr in tick.transitions]
         if tick.mode == Mode.NAVIGATING:
@@ -290,3 +290,38 @@ def test_stopped_it_says_zero_a_few_times_then_nothing(policy):
     stale = [loop.step(3.2 + 0.05 * k, START, 3.2 + 0.05 * k, free(cfg), 2.0).command
              for k in range(10)]
     assert stale == [(0.0, 0.0)] * 10
+
+
+def wall_at(cfg, pose, x_world=1.3):
+    """A wall across the way at ``x_world`` in odom, as seen from ``pose`` (heading 0)."""
+    return wall_ahead(cfg, x=x_world - pose[0])
+
+
+def test_the_operator_s_steps_stop_for_what_is_in_the_way(policy):
+    loop, cfg = navigating(policy)
+    loop.on_sequence([{'action': 'forward', 'amount': 2.0}], 1.0, 'go forward 2 m')
+    pose, t = START, 1.0
+    for _ in range(200):
+        t += 0.05
+        tick, pose = drive(loop, pose, t, wall_at(cfg, pose))
+        if tick.help is not None:
+            break
+    assert tick.help['reason'] == EMERGENCY_STOP and tick.mode == Mode.WAITING_FOR_HELP
+    assert tick.help['message'].startswith('I stopped carrying out your steps')
+    assert pose[0] < 1.3 - 0.5, 'the bumper stays clear of the wall'
+
+
+def test_a_drive_the_person_said_goes_through_is_not_held_back(policy):
+    loop, cfg = navigating(policy)
+    loop.on_sequence([{'action': 'forward', 'amount': 2.0}], 1.0,
+                     'drive through the cloth, 2 m', through=[0])
+    pose, t, speeds = START, 1.0, []
+    for _ in range(400):
+        t += 0.05
+        tick, pose = drive(loop, pose, t, wall_at(cfg, pose))
+        speeds.append(tick.command[0] if tick.command else 0.0)
+        assert tick.help is None
+        if tick.mode == Mode.NAVIGATING:
+            break
+    assert pose[0] == pytest.approx(2.0, abs=0.05), 'as far as the person said'
+    assert max(speeds) == pytest.approx(0.4), 'at half speed'

@@ -60,6 +60,9 @@ class ExecutorConfig(Settings):
     min_speed_fraction: float = setting(
         0.15, 'The taper never goes below this fraction of the action speed, so a step always '
         'completes [1].', low=0.01, high=1.0)
+    through_speed_fraction: float = setting(
+        0.5, 'A step the person said drives through something (a cloth) runs at this fraction '
+        'of its speed [1].', low=0.05, high=1.0)
     heading_gain: float = setting(
         1.0, 'Straight steps steer back to their start heading with omega = gain x heading '
         'error [1/s]; 0 disables.', low=0.0, high=10.0)
@@ -215,6 +218,7 @@ class StepExecutor:
         self.action_set = action_set
         self.config = config or ExecutorConfig()
         self._steps: Tuple[Step, ...] = ()
+        self.through = frozenset()
         self._index = 0
         self._state: Optional[_StepState] = None
         self._status = IDLE
@@ -229,11 +233,13 @@ class StepExecutor:
     def status(self) -> str:
         return self._status
 
-    def start(self, steps: Iterable) -> Tuple[Step, ...]:
+    def start(self, steps: Iterable, through: Iterable[int] = ()) -> Tuple[Step, ...]:
         """
         Begin a new sequence, replacing any running one; the first step starts on the next update.
 
         :param steps: ``[{'action': name, 'amount': number or None}, ...]``.
+        :param through: indices of the steps that drive through something: they run at
+            ``through_speed_fraction`` of their speed.
         :return: the validated steps, default amounts filled in.
         :raises StepError: for an invalid sequence (the executor is left idle).
         """
@@ -246,6 +252,7 @@ class StepExecutor:
                                 f'{"speed" if action.unit == "m" else "turn rate"} to cover '
                                 f'{step.amount} {action.unit}')
         self._steps = steps
+        self.through = frozenset(int(i) for i in through if 0 <= int(i) < len(steps))
         self._index = 0
         self._state = None
         self._last_t = None
@@ -356,6 +363,8 @@ class StepExecutor:
         fraction = 1.0 if taper <= 0.0 else min(1.0, max(cfg.min_speed_fraction,
                                                          remaining / taper))
         scale = self._speed_scale(action) * fraction
+        if self._index in self.through:
+            scale *= cfg.through_speed_fraction
         v, omega = action.v * scale, action.omega * scale
         # Never faster than the base can still stop from before the step's end.
         if action.unit == 'm' and v:

@@ -296,18 +296,21 @@ class RemoveLoop:
         self._help_sent = t
         return self._set(Mode.WAITING_FOR_HELP, request.get('reason') or UNCERTAINTY_ROSE, t)
 
-    def on_sequence(self, steps, t: float, instruction: str = '') -> Transition:
+    def on_sequence(self, steps, t: float, instruction: str = '',
+                    through=()) -> Transition:
         """
-        Carry out the operator's steps from the next tick on, replacing any running ones.
+        Carry out the operator's steps from the next tick on, replacing any running ones. The
+        emergency stop guards them, but for the steps the person said go through something.
 
         :param steps: ``[{'action': name, 'amount': number or None}, ...]``.
+        :param through: indices of the steps that drive through something (they run slower).
         :raises StepError: for steps the executor cannot carry out, or while the emergency
             stop holds the robot (nothing changes).
         """
         if self._estop_latched:
             raise StepError('the emergency stop holds the robot: release it and say "resume" '
                             'first')
-        steps = self.body.executor.start(steps)
+        steps = self.body.executor.start(steps, through)
         self.body.memory.helped()
         self.instruction = str(instruction)
         return self._set(Mode.EXECUTING_FEEDBACK, f'{len(steps)} operator step(s)', t)
@@ -374,7 +377,8 @@ class RemoveLoop:
         if hold:
             return self._tick(t, body.zero, hold=hold)
         if mode == Mode.EXECUTING_FEEDBACK:
-            return self._follow(t, pose, obstacles)
+            fresh = obstacles is not None and t - obstacles_stamp <= self.config.costmap_timeout_s
+            return self._follow(t, pose, obstacles if fresh else None)
         return self._navigate(t, pose, obstacles, obstacles_stamp)
 
     def _stopped(self):
@@ -390,15 +394,26 @@ class RemoveLoop:
         return None
 
     def _follow(self, t, pose, obstacles) -> Tick:
-        self.body.memory.executing(pose, obstacles)
-        result = self.body.executor.update(pose, t)
+        body = self.body
+        body.memory.executing(pose, obstacles)
+        result = body.executor.update(pose, t)
+        command = body.executed(result)
+        if not result.done and result.step_index not in body.executor.through:
+            # The person's steps are guarded too, by the same stop as the policy.
+            _, for_stop = body.memory.views(pose, obstacles, self.goal)
+            why = body.blocked(for_stop, command) if obstacles is not None else ''
+            if why:
+                body.executor.cancel('emergency stop')
+                return self._ask(t, pose, EMERGENCY_STOP,
+                                 why.replace('I stopped:', 'I stopped carrying out your steps:'),
+                                 'emergency stop: obstacle in the way of the steps')
         if result.finished:
             self.help = None
             self._set(Mode.NAVIGATING if self.goal is not None else Mode.IDLE,
                       'operator steps done, moving on', t)
         elif result.done:
             self._set(Mode.WAITING_FOR_HELP, f'operator steps stopped: {result.reason}', t)
-        return self._tick(t, self.body.clamp(self.body.executed(result)))
+        return self._tick(t, body.clamp(command))
 
     def _navigate(self, t, pose, obstacles, obstacles_stamp) -> Tick:
         cfg, body = self.config, self.body

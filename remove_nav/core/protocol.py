@@ -9,7 +9,7 @@ looks the same whether it was published live, reproduced in-process or replayed 
 import enum
 import json
 import math
-from typing import Any, Mapping, Optional, Sequence
+from typing import Any, Mapping, Optional, Sequence, Tuple
 
 
 class Mode(enum.StrEnum):
@@ -125,13 +125,27 @@ def state_payload(mode: Mode, since: float, reason: str, goal=None, steps: Seque
 
 
 def action_sequence(stamp: float, command: str, steps: Sequence = (), source: str = 'parser',
-                    instruction: str = '', in_reply_to: Optional[float] = None) -> dict:
-    """The ``remove/action_sequence/v1`` payload (``command``: execute, cancel or resume)."""
+                    instruction: str = '', in_reply_to: Optional[float] = None,
+                    through: Sequence[int] = ()) -> dict:
+    """
+    The ``remove/action_sequence/v1`` payload (``command``: execute, cancel or resume).
+
+    :param through: indices of the steps the person said drive through something.
+    """
     payload = {'schema': ACTION_SEQUENCE_SCHEMA, 'stamp': float(stamp), 'command': command,
-               'steps': list(steps), 'source': source, 'instruction': instruction[:500]}
+               'steps': list(steps), 'source': source, 'instruction': instruction[:500],
+               'through': [int(i) for i in through]}
     if in_reply_to is not None:
         payload['in_reply_to'] = in_reply_to
     return payload
+
+
+def through_indices(payload: Mapping[str, Any]) -> Tuple[int, ...]:
+    """The ``through`` step indices of an action sequence payload (bad entries dropped)."""
+    raw = payload.get('through')
+    if not isinstance(raw, list):
+        return ()
+    return tuple(i for i in raw if isinstance(i, int) and not isinstance(i, bool) and i >= 0)
 
 
 def feedback(stamp: float, status: str, instruction: str, message: str, **extra) -> dict:

@@ -91,10 +91,10 @@ class LanguageFeedbackNode(Node):
         else:
             self.get_logger().info(f'{status}: {text[:80]!r}: {message}')
 
-    def _send(self, command, text, steps=(), source='parser'):
+    def _send(self, command, text, steps=(), source='parser', through=()):
         self.sequence_pub.publish(conversions.json_msg(protocol.action_sequence(
             self.now(), command, steps, source, text,
-            self._help.get('stamp') if self._help is not None else None)))
+            self._help.get('stamp') if self._help is not None else None, through)))
         self.sequences_sent += 1
 
     def _report_llm_state(self):
@@ -185,7 +185,8 @@ class LanguageFeedbackNode(Node):
                            error='no steps')
             return
         self._previous = translation.steps
-        self._send('execute', text, translation.steps, translation.source or 'parser')
+        self._send('execute', text, translation.steps, translation.source or 'parser',
+                   translation.through)
         self._feedback('accepted', text, self.translator.describe(translation.steps,
                                                                   confirm=False),
                        source=translation.source, steps=translation.steps)

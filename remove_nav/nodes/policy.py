@@ -29,7 +29,7 @@ from remove_nav.core.executor import StepError
 from remove_nav.core.loop import HOLD_KEYS, HuskyEmbodiment, LoopConfig, RemoveLoop
 from remove_nav.core.policy import EnsemblePolicy, PolicyFileError
 from remove_nav.core.protocol import (ACTION_SEQUENCE_SCHEMA, HELP_REQUEST_SCHEMA,
-                                      state_payload, Topic)
+                                      state_payload, through_indices, Topic)
 from remove_nav.core.settings import setting
 from remove_nav.nodes import Reasons, run_node, stop_before_exit
 from remove_nav.params import declare_settings
@@ -184,7 +184,8 @@ class PolicyNode(Node):
         else:
             try:
                 transition = self.loop.on_sequence(payload.get('steps', []), now,
-                                                   payload.get('instruction', ''))
+                                                   payload.get('instruction', ''),
+                                                   through_indices(payload))
             except StepError as exc:
                 self.get_logger().warn(f'action sequence refused: {exc}')
                 return

@@ -64,6 +64,17 @@ class ParseError(Exception):
         self.hard = hard
 
 
+THROUGH_WORDS = ('through', 'thru')
+"""Path words that say the drive goes through what is there (not past or under it)."""
+_THROUGH = '_through'
+
+
+def _says_through(seg) -> bool:
+    """"Drive through the cloth", "push through": the segment's path goes through."""
+    words = ' '.join(filter(None, (seg.path, seg.verb_text))).lower().split()
+    return any(w in THROUGH_WORDS for w in words)
+
+
 @dataclasses.dataclass
 class Token:
     kind: str
@@ -144,6 +155,8 @@ class Parse:
     :param command: ``'stop'`` for a bare stop, ``'cancel'`` for cancel, else None.
     :param cue: the text has at least one motion word (worth asking a language model about).
     :param corrections: ``(as typed, read as)`` spelling corrections made.
+    :param through: indices of the steps the person said go through something ("drive
+        through the cloth", "push through"): the robot's stop does not hold them back.
     """
 
     steps: Tuple[dict, ...]
@@ -154,6 +167,7 @@ class Parse:
     command: Optional[str] = None
     cue: bool = False
     corrections: Tuple[Tuple[str, str], ...] = ()
+    through: Tuple[int, ...] = ()
 
     @property
     def trusted(self) -> bool:
@@ -286,11 +300,12 @@ class InstructionParser:
                                                      and not isinstance(s['amount'], bool)
                                                      and math.isfinite(s['amount'])
                                                      and s['amount'] > 0))]
-        steps, drafts, command = (), (), None
+        steps, drafts, command, through = (), (), None, ()
         error, hard = None, False
         try:
             clauses = self._clauses(tokens)
             steps, drafts, command = self._resolve(clauses, previous)
+            through = tuple(i for i, step in enumerate(steps) if step.pop(_THROUGH, False))
         except ParseError as exc:
             error, hard = exc.message, exc.hard
         unexplained = tuple(t.text for t in tokens if t.kind == 'unknown')
@@ -300,7 +315,7 @@ class InstructionParser:
             hard = not cue
         return Parse(steps=tuple(steps), drafts=tuple(drafts), unexplained=unexplained,
                      error=error, hard=hard, command=command, cue=cue,
-                     corrections=tuple(corrections))
+                     corrections=tuple(corrections), through=through if error is None else ())
 
     def action_list(self) -> str:
         """The action names, for messages: ``'up, right, down and left'``."""
@@ -707,11 +722,15 @@ class InstructionParser:
                             raise ParseError(self._not_positive(d))
                         drafts.append(d)
                         produced.append(d)
-                        if steps and steps[-1]['action'] == d.action:
+                        through = _says_through(seg) and d.action != 'stop'
+                        if steps and steps[-1]['action'] == d.action and \
+                                steps[-1].get(_THROUGH, False) == through:
                             steps[-1]['amount'] += d.amount
                             counts[-1] += d.count
                         else:
                             steps.append({'action': d.action, 'amount': d.amount})
+                            if through:
+                                steps[-1][_THROUGH] = True
                             counts.append(d.count)
             if produced:
                 last_clause = produced

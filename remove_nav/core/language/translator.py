@@ -50,6 +50,8 @@ class Translation:
     :param message: what to tell the operator ("I understood: ...").
     :param unexplained: words the parser did not account for.
     :param corrections: ``(as typed, read as)`` spelling slips the parser corrected.
+    :param through: indices of the steps the person said go through something; the robot's
+        stop does not hold them back (they run slower, and only as far as said).
     """
 
     status: str
@@ -60,6 +62,7 @@ class Translation:
     message: str = ''
     unexplained: Tuple[str, ...] = ()
     corrections: Tuple[Tuple[str, str], ...] = ()
+    through: Tuple[int, ...] = ()
 
     def __post_init__(self):
         if self.status not in STATUSES:
@@ -211,7 +214,7 @@ class Translator:
                 return self._reject(reason, parse)
             return Translation('ok', 'parser', steps, command=parse.command,
                                message=self.describe(steps, confirm=False),
-                               corrections=parse.corrections)
+                               corrections=parse.corrections, through=parse.through)
         if not parse.unexplained:
             return self._reject(parse.error, parse)
         not_understood = f'I did not understand {_quote_words(parse.unexplained)}'
