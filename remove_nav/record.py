@@ -2,9 +2,10 @@
 ``remove-nav record``: write a rosbag2 of chosen topics, for users without the ROS 2 CLI tools.
 
 :class:`BagRecorder` subscribes to each topic through rclpy with ``raw=True`` (the serialized
-bytes, never deserialized) and writes them with ``rosbags`` (rosbag2 format version 8, sqlite3
-or mcap), with the message definitions of the ROS 2 Jazzy standard types and the receive time
-on the wall clock, as ``ros2 bag record`` does. Any node can carry one: the demo attaches it to
+bytes, never deserialized) and writes them with ``rosbags`` (rosbag2 format version 8, mcap
+as Jazzy's ``ros2 bag record`` by default, or sqlite3), with the message definitions of the ROS
+2 Jazzy standard types, each topic's offered QoS and the receive time on the wall clock, as
+``ros2 bag record`` does. Any node can carry one: the demo attaches it to
 its own node inside the bringup process.
 
 Quality of service adapts to the publishers, like rosbag2: reliable when every publisher is,
@@ -25,7 +26,9 @@ from typing import Dict, Mapping, Optional
 from remove_nav.core.bags import REMOVE_TOPICS
 from remove_nav.core.protocol import Topic
 
-STORAGES = ('sqlite3', 'mcap')
+STORAGES = ('mcap', 'sqlite3')
+DEFAULT_STORAGE = 'mcap'
+"""What Jazzy's ``ros2 bag record`` writes by default."""
 _LATCHED_TOPICS = (Topic.GOAL, Topic.STATE)
 _SENSOR_TOPICS = (Topic.SCAN,)
 _DEPTH = 100
@@ -64,7 +67,7 @@ class BagRecorder:
     """
 
     def __init__(self, node, out_dir, topics: Optional[Mapping[str, Optional[str]]] = None,
-                 storage: str = 'sqlite3', qos: Optional[Mapping[str, object]] = None):
+                 storage: str = DEFAULT_STORAGE, qos: Optional[Mapping[str, object]] = None):
         from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
         from rclpy.clock import Clock, ClockType
         from rosbags.rosbag2 import StoragePlugin, Writer
@@ -186,7 +189,8 @@ class BagRecorder:
                 with self._lock:
                     del self._pending[name]
                 continue
-            self._queue.put(('topic', name, msgtype))
+            offered = [p.qos_profile for p in self.node.get_publishers_info_by_topic(name)]
+            self._queue.put(('topic', name, msgtype, [bag_qos(q) for q in offered or [qos]]))
             self._subscriptions.append(self.node.create_subscription(
                 cls, name, self._callback(name), qos, raw=True,
                 callback_group=self._group))
@@ -211,7 +215,7 @@ class BagRecorder:
                 break
             try:
                 if item[0] == 'topic':
-                    connections[item[1]] = self._add_connection(writer, item[1], item[2])
+                    connections[item[1]] = self._add_connection(writer, *item[1:])
                     continue
                 _, name, stamp, raw = item
                 writer.write(connections[name], stamp, raw)
@@ -223,13 +227,15 @@ class BagRecorder:
                     self.node.get_logger().error(f'bag {self.path}: cannot write: {exc}')
         writer.close()
 
-    def _add_connection(self, writer, name, msgtype):
+    def _add_connection(self, writer, name, msgtype, offered=()):
         if msgtype in self._typestore.fielddefs:
-            return writer.add_connection(name, msgtype, typestore=self._typestore)
+            return writer.add_connection(name, msgtype, typestore=self._typestore,
+                                         offered_qos_profiles=offered)
         # A custom type: its messages are kept, its definition is not (rosbag2 does the same
         # when it cannot find one); readers skip what they cannot decode.
         self.missing_definitions.append(name)
-        return writer.add_connection(name, msgtype, msgdef='', rihs01='RIHS01_' + '0' * 64)
+        return writer.add_connection(name, msgtype, msgdef='', rihs01='RIHS01_' + '0' * 64,
+                                     offered_qos_profiles=offered)
 
     def _callback(self, name):
         def on_message(raw: bytes):
@@ -261,6 +267,28 @@ class BagRecorder:
         return False
 
 
+def bag_qos(profile):
+    """An rclpy ``QoSProfile`` as rosbag2's metadata stores an offered QoS (``rosbags`` Qos)."""
+    from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
+                                    QosReliability, QosTime)
+
+    def enum(kind, policy):
+        try:
+            return kind(int(policy.value))
+        except ValueError:
+            return kind.UNKNOWN
+
+    def duration(value):
+        ns = int(value.nanoseconds)
+        return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+    return Qos(enum(QosHistory, profile.history), int(profile.depth),
+               enum(QosReliability, profile.reliability),
+               enum(QosDurability, profile.durability), duration(profile.deadline),
+               duration(profile.lifespan), enum(QosLiveliness, profile.liveliness),
+               duration(profile.liveliness_lease_duration),
+               bool(profile.avoid_ros_namespace_conventions))
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog='remove-nav record',
@@ -271,8 +299,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--topics', nargs='+', metavar='TOPIC',
                         help='topics to record, NAME or NAME:TYPE (pkg/msg/Name); default: '
                              'every topic of the RE-MOVE stack: ' + ' '.join(REMOVE_TOPICS))
-    parser.add_argument('--storage', choices=STORAGES, default='sqlite3',
-                        help='storage format (default sqlite3)')
+    parser.add_argument('--storage', choices=STORAGES, default=DEFAULT_STORAGE,
+                        help=f'storage format (default {DEFAULT_STORAGE}, as ros2 bag record '
+                             'in Jazzy)')
     parser.add_argument('--duration', type=float, metavar='S',
                         help='stop after S seconds of wall time')
     return parser

@@ -404,19 +404,23 @@ class _Replay:
 
 def play_bag(path, rate: float = 1.0, topics: Optional[Dict[str, str]] = None,
              all_topics: bool = False, goal=None, context=None, wait_s: float = 1.0,
-             log: Callable[[str], None] = print) -> Dict[str, int]:
+             log: Callable[[str], None] = print, clock_hz: float = 40.0) -> Dict[str, int]:
     """
     Publish a bag's messages on live topics at their recorded pace, serialized as recorded.
 
     The input roles (scan, odometry, goal; see :data:`REPLAY_TOPICS`) are published under the
     stack's names (``scan``, ``odom``, ``goal_pose``) whatever they were called in the bag;
-    ``/clock``, ``tf`` and ``tf_static`` keep theirs. A bag without a goal gets ``goal``
-    (or its last odometry pose) published once, latched, on ``goal_pose``.
+    ``/clock``, ``tf`` and ``tf_static`` (namespaced ones too) keep theirs. A bag without a goal
+    gets ``goal`` (or its last odometry pose) published once, latched, on ``goal_pose``. A bag
+    without ``/clock`` (a real robot's) gets one from its receive times, at ``clock_hz``, as
+    ``ros2 bag play --clock`` does: run the live nodes with ``use_sim_time`` and its scans are
+    fresh to them.
 
     :param rate: pace relative to the recording (2: twice as fast); <= 0 as fast as possible.
     :param all_topics: play every topic, not only the inputs.
     :param context: an rclpy context that is already initialised, or None to init one.
     :param wait_s: how long to wait for subscribers before the first message [s].
+    :param clock_hz: rate of the ``/clock`` made for a bag without one [Hz]; 0: none.
     :return: ``{topic: messages published}``.
     :raises BagError: when the bag cannot be read.
     """
@@ -428,7 +432,10 @@ def play_bag(path, rate: float = 1.0, topics: Optional[Dict[str, str]] = None,
     counts = topic_counts(path)
     roles = resolve_topics(list(counts), {**REPLAY_TOPICS, **(topics or {})})
     live_name = {roles['scan']: 'scan', roles['odom']: 'odom', roles['goal']: 'goal_pose'}
-    keep = {roles['clock'], 'tf', 'tf_static'}
+    keep = {roles['clock']}
+
+    def kept(name):
+        return name in keep or name.split('/')[-1] in ('tf', 'tf_static')
     own_context = context is None
     if own_context:
         from rclpy.context import Context
@@ -440,7 +447,7 @@ def play_bag(path, rate: float = 1.0, topics: Optional[Dict[str, str]] = None,
     try:
         for stored, (msgtype, _) in sorted(counts.items()):
             name = stored.lstrip('/')
-            if not (all_topics or name in live_name or name in keep):
+            if not (all_topics or name in live_name or kept(name)):
                 continue
             cls = message_class(msgtype)
             if cls is None:
@@ -450,7 +457,7 @@ def play_bag(path, rate: float = 1.0, topics: Optional[Dict[str, str]] = None,
             target = live_name.get(name, stored)
             if name == roles['scan']:
                 qos = qos_profile_sensor_data
-            elif name in (roles['goal'], roles['state'], 'tf_static'):
+            elif name in (roles['goal'], roles['state']) or name.endswith('tf_static'):
                 qos = latched
             else:
                 qos = QoSProfile(depth=10)
@@ -476,10 +483,32 @@ def play_bag(path, rate: float = 1.0, topics: Optional[Dict[str, str]] = None,
         log('playing ' + ', '.join(f'{s} as {t}' if s.lstrip('/') != t.lstrip('/') else s
                                    for s, (_, t) in sorted(publishers.items()))
             + (f' at {rate:g}x' if rate > 0 else ' as fast as possible'))
+        clock_pub, last_clock = None, None
+        if clock_hz > 0 and not any(s.lstrip('/') == roles['clock'] for s in publishers):
+            from builtin_interfaces.msg import Time
+            from rosgraph_msgs.msg import Clock
+            clock_pub = node.create_publisher(Clock, '/clock', 10)
+            log(f'no {roles["clock"]} in the bag: publishing /clock from its receive times at '
+                f'{clock_hz:g} Hz')
         start_wall = time.monotonic()
         first = None
         for stored, _, stamp, raw in read_raw(path, list(publishers)):
             first = stamp if first is None else first
+            if clock_pub is not None:
+                # The clock ticks at clock_hz of bag time up to this message, as in ros2 bag
+                # play --clock; the message then goes out at its own time.
+                period_ns = int(1e9 / clock_hz)
+                ticks = [stamp] if last_clock is None else \
+                    range(last_clock + period_ns, stamp + 1, period_ns)
+                for tick in ticks:
+                    if rate > 0:
+                        delay = (tick - first) * 1e-9 / rate - (time.monotonic() - start_wall)
+                        if delay > 0:
+                            time.sleep(delay)
+                    clock_pub.publish(Clock(clock=Time(sec=tick // 1_000_000_000,
+                                                       nanosec=tick % 1_000_000_000)))
+                    sent['/clock'] = sent.get('/clock', 0) + 1
+                    last_clock = tick
             if rate > 0:
                 delay = (stamp - first) * 1e-9 / rate - (time.monotonic() - start_wall)
                 if delay > 0:
@@ -537,6 +566,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--rate', type=float, default=1.0,
                         help='with --publish: pace relative to the recording (default 1; 0: '
                              'as fast as possible)')
+    parser.add_argument('--clock-hz', type=float, default=40.0, metavar='HZ',
+                        help='with --publish, for a bag without /clock (a real robot\'s): '
+                             'publish /clock from its receive times at this rate, as ros2 bag '
+                             'play --clock does; run the nodes with use_sim_time:=true '
+                             '(default 40; 0: no clock)')
     parser.add_argument('--all-topics', action='store_true',
                         help='with --publish: play every topic, not only scan, odom, goal, '
                              '/clock and tf')
@@ -550,7 +584,8 @@ def main(argv=None) -> int:
     try:
         if args.publish:
             sent = play_bag(args.bag, rate=args.rate, topics=topics,
-                            all_topics=args.all_topics, goal=args.goal)
+                            all_topics=args.all_topics, goal=args.goal,
+                            clock_hz=args.clock_hz)
             print('published ' + ', '.join(f'{n} {t}' for t, n in sorted(sent.items())))
             return 0
         return _replay(args, topics)

@@ -54,12 +54,13 @@ def cmd_msg(v, omega, seconds):
 
 
 def write_drive_bag(path, scenario='tree', seconds=8.0, storage='sqlite3', topics=None,
-                    wall_offset_s=1.7e9):
+                    wall_offset_s=1.7e9, wall_headers=False):
     """
     Drive the expert through ``scenario`` and record scan (10 Hz), odom and cmd_vel (20 Hz).
 
     Header stamps are in sim time, the bag's own stamps wall-clock (``wall_offset_s`` later),
-    as with a simulator recorded by ``ros2 bag record``.
+    as with a simulator recorded by ``ros2 bag record``; with ``wall_headers`` the headers are
+    wall-clock too, as on a real robot.
     """
     names = {'scan': 'scan', 'odom': 'odom', 'cmd_vel': 'cmd_vel'}
     names.update(topics or {})
@@ -82,11 +83,12 @@ def write_drive_bag(path, scenario='tree', seconds=8.0, storage='sqlite3', topic
         step = 0
         while world.time < seconds:
             t = world.time
-            write('odom', odom_msg(world.pose(), world.velocity(), t), t)
+            h = t + wall_offset_s if wall_headers else t
+            write('odom', odom_msg(world.pose(), world.velocity(), h), t)
             if step % 2 == 0:
-                write('scan', scan_msg(world.scan(), t), t + 0.001)
+                write('scan', scan_msg(world.scan(), h), t + 0.001)
             v, omega = expert.command(world.pose(), world.goal)
-            write('cmd_vel', cmd_msg(v, omega, t), t + 0.002)
+            write('cmd_vel', cmd_msg(v, omega, h), t + 0.002)
             world.step(v, omega, 0.05)
             step += 1
     goal = world.goal

@@ -14,6 +14,12 @@ from rosutil import executor_with, ros_context, spin_until
 pytestmark = pytest.mark.ros
 
 
+def test_record_writes_mcap_by_default_as_ros2_bag_does_in_jazzy():
+    from remove_nav import record
+    assert record.build_parser().parse_args(['--out', 'x']).storage == 'mcap'
+    assert record.DEFAULT_STORAGE == 'mcap'
+
+
 @pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
 def test_recorder_writes_what_was_published(tmp_path, storage):
     from nav_msgs.msg import Odometry
@@ -57,6 +63,16 @@ def test_recorder_writes_what_was_published(tmp_path, storage):
                                  '/remove/state': ('std_msgs/msg/String', 1)}
     messages = list(read_messages(bag, ['odom', 'later', 'remove/state']))
     assert [m.pose.pose.position.x for t, _, m in messages if t == 'odom'] == [0, 1, 2, 3, 4]
+    # Each topic's offered QoS in the metadata, as ros2 bag record keeps it.
+    import yaml
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    # Format 8 keeps them as a YAML string; the graph reports neither history nor depth.
+    offered = {t['topic_metadata']['name']: yaml.safe_load(t['topic_metadata']
+                                                           ['offered_qos_profiles'])
+               for t in info['topics_with_message_count']}
+    state_qos = offered['/remove/state'][0]
+    assert state_qos['durability'] == 1 and state_qos['reliability'] == 1   # latched, reliable
+    assert offered['/odom'][0]['durability'] == 2 and offered['/odom'][0]['reliability'] == 1
     assert [m.data for t, _, m in messages if t == 'later'] == ['a', 'b', 'c']
     state = next(m for t, _, m in messages if t == 'remove/state')
     assert json.loads(state.data)['mode'] == 'NAVIGATING'

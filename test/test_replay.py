@@ -240,7 +240,39 @@ def test_publish_plays_the_inputs_under_the_stack_names(tmp_path):
             player.join(5.0)
     from remove_nav.core.bags import topic_counts
     counts = topic_counts(path)
+    clock = result.pop('/clock')
     assert result == {'scan': counts['/front_laser/scan'][1], 'odom': counts['/odom'][1]}
+    assert clock >= 2 * 40 * 0.95, 'no /clock in the bag: one from its receive times, 40 Hz'
     # Best effort may drop a scan; the beam counts vary as recorded.
     assert len(got['scan']) >= 0.75 * result['scan'] and set(got['scan']) == {720, 480}
     assert len(got['odom']) == result['odom'] and got['goal'] == [14.0]
+
+
+@pytest.mark.ros
+def test_a_real_robot_s_bag_drives_a_live_costmap_builder(tmp_path):
+    """Wall-clock stamps and no /clock: the replay's /clock makes the scans fresh, as live."""
+    import threading
+
+    from rclpy.parameter import Parameter
+
+    from remove_nav.nodes.costmap_builder import CostmapBuilderNode
+    from remove_nav.replay import play_bag
+    from rosutil import executor_with, ros_context, spin_until
+
+    path = tmp_path / 'robot'
+    goal = write_drive_bag(path, seconds=3.0, storage='mcap', wall_headers=True)
+    with ros_context() as context:
+        builder = CostmapBuilderNode(context=context, parameter_overrides=[
+            Parameter('use_sim_time', value=True)])
+        with executor_with(context, builder) as executor:
+            result = {}
+            player = threading.Thread(target=lambda: result.update(play_bag(
+                path, rate=2.0, goal=goal, context=context, wait_s=3.0,
+                log=lambda text: None)))
+            player.start()
+            spin_until(executor, lambda: not player.is_alive(), 30.0)
+            spin_until(executor, lambda: False, 0.5)
+            player.join(5.0)
+            maps = builder.maps_published
+    assert result['/clock'] >= 3 * 40 * 0.95 and result['scan'] >= 30
+    assert maps >= 0.8 * result['scan'], (maps, result)
