@@ -10,7 +10,9 @@ LLAMA_CMAKE_ARGS := -DGGML_NATIVE=OFF -DGGML_AVX=ON -DGGML_AVX2=ON -DGGML_FMA=ON
 	-DGGML_F16C=ON -DGGML_AVX512=OFF -DGGML_OPENMP=OFF
 PYTEST_ARGS ?=
 
-.PHONY: all demo test test-fast bench clean-venv
+NOBLE_VENV ?= .venv-noble
+
+.PHONY: all demo test test-fast bench check-noble clean-venv
 
 all: test
 
@@ -31,6 +33,14 @@ test: $(STAMP)
 
 test-fast: $(STAMP)
 	$(PY) -m pytest -ra -m 'not slow' $(PYTEST_ARGS)
+
+# Ubuntu 24.04's versions (numpy 1.26, ...): the code must run beside /opt/ros/jazzy.
+check-noble:
+	test -x $(NOBLE_VENV)/bin/python || python3 -m venv $(NOBLE_VENV)
+	$(NOBLE_VENV)/bin/pip install -r requirements-noble.txt
+	$(NOBLE_VENV)/bin/pip install --no-deps --no-build-isolation -e .
+	$(NOBLE_VENV)/bin/python -m pytest -ra -m 'not slow' -p no:cacheprovider \
+		--ignore=test/test_language_llm.py $(PYTEST_ARGS)
 
 bench: $(STAMP)
 	$(VENV)/bin/remove-nav bench all --out bench_results

@@ -22,7 +22,7 @@ from std_msgs.msg import String
 from remove_nav import conversions
 from remove_nav.core.protocol import HELP_REQUEST_SCHEMA, SIM_STATUS_SCHEMA, Topic
 from remove_nav.core.settings import ConfigError, setting, Settings
-from remove_nav.nodes import run_node
+from remove_nav.nodes import Diagnostics, OK, run_node
 from remove_nav.params import declare_settings
 from remove_sim.operator import ReplySchedule, ScriptedOperator
 from remove_sim.scenario import load_scenario
@@ -120,6 +120,9 @@ class HuskySimNode(Node):
             self.create_timer(period, self._on_tick,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
             self._publish_sensors(scan=True)
+        self.diagnostics = Diagnostics(self, lambda: [(
+            'simulation', OK, f'{scenario.name} at t={self.world.time:.1f} s',
+            {'collided': self.world.collided, 'goal_reached': self.world.goal_reached})])
         self.get_logger().info(
             f'scenario {scenario.name!r} (seed {cfg.seed}): start ({scenario.start.x:.2f}, '
             f'{scenario.start.y:.2f}), goal ({scenario.goal.x:.2f}, {scenario.goal.y:.2f}), '

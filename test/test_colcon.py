@@ -25,7 +25,7 @@ def colcon_install(tmp_path_factory):
     work = tmp_path_factory.mktemp('colcon')
     src = work / 'src' / 'remove_nav'
     shutil.copytree(REPO, src, ignore=shutil.ignore_patterns(
-        '.venv', '.git', 'build', 'install', 'log', 'runs', '__pycache__', '*.egg-info',
+        '.venv*', '.git', 'build', 'install', 'log', 'runs', '__pycache__', '*.egg-info',
         '.pytest_cache', 'bench_results'))
     colcon = pathlib.Path(sys.executable).parent / 'colcon'
     result = subprocess.run(

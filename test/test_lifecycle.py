@@ -200,3 +200,28 @@ def test_waiting_it_falls_silent_on_cmd_vel_so_a_joystick_can_drive(tmp_path):
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
             _wait(proc, 5.0)
+
+
+def test_every_node_reports_on_diagnostics(tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    with graph(tmp_path, scenario='tree') as procs, ros_context() as context:
+        probe = Node('probe', context=context)
+        seen = {}
+
+        def heard(msg):
+            for status in msg.status:
+                seen[status.name] = (status.level[0], status.message,
+                                     {v.key: v.value for v in status.values})
+        probe.create_subscription(DiagnosticArray, '/diagnostics', heard, 50)
+        wanted = {'policy: mode', 'policy: model', 'policy: odom', 'policy: costmap',
+                  'costmap_builder: scan', 'uncertainty_monitor: detector',
+                  'language_feedback: language model', 'husky_sim: simulation'}
+        with executor_with(context, probe) as executor:
+            assert spin_until(executor, lambda: wanted <= set(seen), timeout_s=60), \
+                sorted(seen)
+            # Running: the inputs are fresh, the model loaded, the language model off here.
+            assert spin_until(executor, lambda: seen['policy: odom'][0] == 0, timeout_s=20)
+        assert all(p.poll() is None for p in procs.values())
+    assert 'members loaded' in seen['policy: model'][1]
+    assert seen['language_feedback: language model'][2]['state'] == 'off'

@@ -31,6 +31,51 @@ class Reasons:
         return value
 
 
+OK, WARN, ERROR = 0, 1, 2
+"""``diagnostic_msgs/DiagnosticStatus`` levels."""
+
+
+class Diagnostics:
+    """
+    ``/diagnostics`` for a node, once a second of wall time, the way Clearpath's diagnostics
+    aggregator and ``rqt_robot_monitor`` read them: one status per check, named
+    ``<node>: <check>``, with its level, a message and key/value pairs.
+
+    :param node: the node.
+    :param checks: called for each publication; returns ``[(check, level, message,
+        {key: value})]``.
+    """
+
+    def __init__(self, node, checks, period_s: float = 1.0):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.clock import Clock, ClockType
+        self.node, self.checks = node, checks
+        self.pub = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        # Wall time: a frozen /clock must not silence them.
+        node.create_timer(period_s, self.publish, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def publish(self):
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+        array = DiagnosticArray()
+        array.header.stamp = self.node.get_clock().now().to_msg()
+        for check, level, message, values in self.checks():
+            status = DiagnosticStatus(level=bytes([level]), name=f'{self.node.get_name()}: '
+                                      f'{check}', message=message, hardware_id='remove_nav')
+            status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+            array.status.append(status)
+        self.pub.publish(array)
+
+
+def age_check(what: str, stamp, now: float, timeout_s: float):
+    """``(level, message, values)`` of an input by its age [s]: fresh, stale or never heard."""
+    if stamp is None:
+        return WARN, f'no {what} yet', {'age_s': 'none'}
+    age = now - stamp
+    if age > timeout_s:
+        return WARN, f'{what} stale: {age:.2f} s old', {'age_s': f'{age:.3f}'}
+    return OK, f'{what} fresh', {'age_s': f'{age:.3f}'}
+
+
 def stop_before_exit(node, publisher, send_zero, wait_s: float = 0.5):
     """
     Send zero velocity as a node goes, and give it ``wait_s`` to be acknowledged by the base.

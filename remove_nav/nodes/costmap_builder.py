@@ -21,7 +21,7 @@ from remove_nav.core.costmap import (CostmapBuilder, CostmapConfig, costmap_to_o
                                      map_origin, ScanError)
 from remove_nav.core.protocol import Topic
 from remove_nav.core.settings import setting, Settings
-from remove_nav.nodes import Reasons, run_node
+from remove_nav.nodes import age_check, Diagnostics, OK, Reasons, run_node
 from remove_nav.params import declare_settings
 
 
@@ -61,6 +61,8 @@ class CostmapBuilderNode(Node):
         self._odom = None
         self._goal = None
         self.maps_published = 0
+        self._scan_stamp = None
+        self.diagnostics = Diagnostics(self, self._diagnose)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.publisher = self.create_publisher(OccupancyGrid, Topic.COSTMAP, 10)
         self.create_subscription(LaserScan, Topic.SCAN, self._on_scan, qos_profile_sensor_data)
@@ -79,7 +81,17 @@ class CostmapBuilderNode(Node):
                                    self.config.odom_frame)
         self._goal = goal if goal is not None else self._goal
 
+    def _diagnose(self):
+        now = self.get_clock().now().nanoseconds * 1e-9
+        timeout = self.config.costmap.max_scan_age_s
+        odom = self._odom[1] if self._odom is not None else None
+        return [('scan',) + age_check('scan', self._scan_stamp, now, timeout),
+                ('odom',) + age_check('odometry', odom, now, timeout),
+                ('costmap', OK, f'{self.maps_published} cost maps published',
+                 {'goal': self._goal})]
+
     def _on_scan(self, msg):
+        self._scan_stamp = conversions.to_seconds(msg.header.stamp)
         if self._odom is None or self._goal is None:
             missing = ' and '.join(n for n, v in (('odometry', self._odom), ('a goal', self._goal))
                                    if v is None)

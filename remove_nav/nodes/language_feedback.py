@@ -28,7 +28,7 @@ from remove_nav.core.language import Translator, TranslatorSettings
 from remove_nav.core import protocol
 from remove_nav.core.protocol import HELP_REQUEST_SCHEMA, Topic
 from remove_nav.core.settings import setting, Settings
-from remove_nav.nodes import run_node
+from remove_nav.nodes import Diagnostics, OK, run_node, WARN
 from remove_nav.params import declare_settings
 
 YES = re.compile(r"^\s*(yes|y|yeah|yep|ok|okay|confirm(ed)?|go ahead|do it|execute|correct|"
@@ -75,6 +75,7 @@ class LanguageFeedbackNode(Node):
         self._worker = threading.Thread(target=self._work, name='language-llm', daemon=True)
         self._worker.start()
         self.create_timer(1.0, self._report_llm_state)
+        self.diagnostics = Diagnostics(self, self._diagnose)
         self.get_logger().info(f'translating instructions into the {self.action_set.name} '
                                f'action set {list(self.action_set.names)}')
 
@@ -97,10 +98,18 @@ class LanguageFeedbackNode(Node):
             self._help.get('stamp') if self._help is not None else None, through)))
         self.sequences_sent += 1
 
-    def _report_llm_state(self):
+    def _llm_state(self) -> str:
         llm = self.translator.llm
-        state = 'off' if llm is None else ('failed' if llm.error else
-                                           'ready' if llm.ready else 'loading')
+        return 'off' if llm is None else ('failed' if llm.error else
+                                          'ready' if llm.ready else 'loading')
+
+    def _diagnose(self):
+        state = self._llm_state()
+        return [('language model', WARN if state == 'failed' else OK, f'language model {state}',
+                 {'state': state, 'sequences_sent': self.sequences_sent})]
+
+    def _report_llm_state(self):
+        llm, state = self.translator.llm, self._llm_state()
         if state == self._said_llm_state or state == 'loading':
             return
         self._said_llm_state = state

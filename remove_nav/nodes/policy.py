@@ -31,7 +31,8 @@ from remove_nav.core.policy import EnsemblePolicy, PolicyFileError
 from remove_nav.core.protocol import (ACTION_SEQUENCE_SCHEMA, HELP_REQUEST_SCHEMA,
                                       state_payload, through_indices, Topic)
 from remove_nav.core.settings import setting
-from remove_nav.nodes import Reasons, run_node, stop_before_exit
+from remove_nav.nodes import (age_check, Diagnostics, OK, Reasons, run_node, stop_before_exit,
+                              WARN)
 from remove_nav.params import declare_settings
 
 
@@ -87,6 +88,7 @@ class PolicyNode(Node):
                                  qos_profile_sensor_data)
         self.create_timer(1.0 / cfg.control_hz, self._on_tick)
         self._publish_state()
+        self.diagnostics = Diagnostics(self, self._diagnose)
         self.get_logger().info(
             f'policy: {policy.members} members over {len(policy.action_set)} actions, '
             f'{cfg.control_hz:g} Hz, limits {cfg.max_linear_speed} m/s, '
@@ -95,6 +97,19 @@ class PolicyNode(Node):
     @property
     def mode(self):
         return self.loop.mode
+
+    def _diagnose(self):
+        cfg, loop, now = self.config, self.loop, self.now()
+        mode = (WARN if loop.estop else OK, f'{loop.mode}: {loop.mode_reason}',
+                {'mode': loop.mode, 'estop': loop.estop, 'goal': loop.goal})
+        odom_stamp = self._odom[1] if self._odom is not None else None
+        return [('mode',) + mode,
+                ('model', OK, f'{self.policy.members} members loaded',
+                 {'path': cfg.model_path or 'shipped default', 'actions':
+                  len(self.policy.action_set)}),
+                ('odom',) + age_check('odometry', odom_stamp, now, cfg.odom_timeout_s),
+                ('costmap',) + age_check('cost map', self._costmap_stamp, now,
+                                         cfg.costmap_timeout_s)]
 
     def now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9

@@ -23,7 +23,7 @@ from remove_nav import conversions
 from remove_nav.core.monitor import HelpMonitor, MonitorConfig
 from remove_nav.core.protocol import Mode, STATE_SCHEMA, Topic
 from remove_nav.core.settings import setting
-from remove_nav.nodes import Reasons, run_node
+from remove_nav.nodes import Diagnostics, OK, Reasons, run_node
 from remove_nav.params import declare_settings
 
 
@@ -54,6 +54,13 @@ class UncertaintyMonitorNode(Node):
         self.create_subscription(Vector3Stamped, Topic.UNCERTAINTY, self._on_uncertainty, 10)
         self.create_subscription(String, Topic.STATE, self._on_state, latched)
         self.create_subscription(Odometry, Topic.ODOM, self._on_odom, 10)
+        self.diagnostics = Diagnostics(self, self._diagnose)
+
+    def _diagnose(self):
+        monitor = self.monitor
+        return [('detector', OK, 'listening' if monitor.listening else
+                 'silent until the robot navigates again',
+                 {'mode': monitor.mode, 'help_requests': monitor.requests})]
 
     @property
     def mode(self):
