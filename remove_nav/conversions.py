@@ -193,6 +193,60 @@ def occupancy_grid_array(msg: OccupancyGrid) -> np.ndarray:
 
 
 # --- JSON on String topics -----------------------------------------------------------------
+def markers_msg(stamp_s: float, odom_frame: str, base_frame: str, half_length: float,
+                half_width: float, goal=None, path=(), helps=(), label: str = ''):
+    """
+    ``visualization_msgs/MarkerArray`` for RViz: the chassis footprint, the goal, the path
+    driven, each help request (a red sphere and its reason) and a line of text over the robot.
+
+    :param path: ``[(x, y)]`` in ``odom_frame`` [m]; :param helps: ``[(x, y, reason)]``.
+    """
+    from visualization_msgs.msg import Marker, MarkerArray
+    from geometry_msgs.msg import Point
+
+    stamp = to_stamp(stamp_s)
+
+    def marker(mid, kind, frame, rgb, scale, ns='remove_nav'):
+        m = Marker()
+        m.header.stamp, m.header.frame_id = stamp, frame
+        m.ns, m.id, m.type, m.action = ns, mid, kind, Marker.ADD
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = m.scale.z = float(scale)
+        m.color.r, m.color.g, m.color.b = rgb
+        m.color.a = 1.0
+        return m
+
+    out = MarkerArray()
+    foot = marker(0, Marker.LINE_STRIP, base_frame, (0.0, 0.6, 1.0), 0.04)
+    corners = ((half_length, half_width), (half_length, -half_width),
+               (-half_length, -half_width), (-half_length, half_width),
+               (half_length, half_width))
+    foot.points = [Point(x=float(x), y=float(y), z=0.05) for x, y in corners]
+    out.markers.append(foot)
+    if goal is not None:
+        g = marker(1, Marker.SPHERE, odom_frame, (0.1, 0.8, 0.1), 0.35)
+        g.pose.position.x, g.pose.position.y = float(goal[0]), float(goal[1])
+        out.markers.append(g)
+    if len(path) >= 2:
+        line = marker(2, Marker.LINE_STRIP, odom_frame, (1.0, 0.55, 0.1), 0.05)
+        line.points = [Point(x=float(x), y=float(y), z=0.02) for x, y in path]
+        out.markers.append(line)
+    text = marker(3, Marker.TEXT_VIEW_FACING, base_frame, (1.0, 1.0, 1.0), 0.25)
+    text.pose.position.z = 1.2
+    text.text = label
+    out.markers.append(text)
+    for i, (x, y, reason) in enumerate(helps):
+        ball = marker(10 + 2 * i, Marker.SPHERE, odom_frame, (0.9, 0.1, 0.1), 0.3, 'help')
+        ball.pose.position.x, ball.pose.position.y = float(x), float(y)
+        words = marker(11 + 2 * i, Marker.TEXT_VIEW_FACING, odom_frame, (0.9, 0.1, 0.1), 0.2,
+                       'help')
+        words.pose.position.x, words.pose.position.y, words.pose.position.z = \
+            float(x), float(y), 0.6
+        words.text = f'{i + 1}. {reason}'
+        out.markers += [ball, words]
+    return out
+
+
 def json_msg(payload: Mapping[str, Any]) -> String:
     """A ``std_msgs/String`` carrying ``payload`` as JSON (DESIGN.md section 4)."""
     return String(data=protocol.encode(payload))

@@ -187,3 +187,36 @@ def test_malformed_messages_are_ignored_and_nothing_moves(loop):
     spin_until(executor, lambda: False, timeout_s=0.4, every=robot.tick)
     assert robot.mode == 'IDLE'
     assert all(c.twist.linear.x == 0.0 and c.twist.angular.z == 0.0 for c in robot.cmds)
+
+
+def test_rviz_gets_the_footprint_goal_path_and_help_requests(loop):
+    from visualization_msgs.msg import Marker, MarkerArray
+    node, robot, executor = loop
+    shown = []
+    robot.create_subscription(MarkerArray, 'remove/markers', shown.append, 10)
+    robot.goal_pub.publish(conversions.pose_stamped_msg(10.0, 0.0, 0.0, robot.now()))
+    assert spin_until(executor, lambda: robot.pose[0] > 0.3, timeout_s=20, every=robot.tick)
+    robot.help_pub.publish(String(data=json.dumps({
+        'schema': 'remove/help_request/v1', 'stamp': robot.now(), 'origin': 'monitor',
+        'reason': 'uncertainty rose', 'pose': {'x': 0.4, 'y': 0.0, 'yaw': 0.0}})))
+    assert spin_until(executor, lambda: any(m.ns == 'help' for a in shown for m in a.markers),
+                      timeout_s=10, every=robot.tick)
+    markers = {(m.ns, m.id): m for m in shown[-1].markers}
+    assert markers[('remove_nav', 0)].header.frame_id == 'base_link'      # footprint
+    assert markers[('remove_nav', 1)].pose.position.x == 10.0              # goal, in odom
+    assert markers[('remove_nav', 2)].type == Marker.LINE_STRIP            # path driven
+    assert len(markers[('remove_nav', 2)].points) >= 2
+    assert markers[('help', 11)].text == '1. uncertainty rose'
+
+
+def test_the_rviz_config_shows_the_stack_s_topics():
+    import yaml
+    from remove_nav.core.protocol import Topic
+    from conftest import REPO
+    config = yaml.safe_load((REPO / 'config' / 'remove_nav.rviz').read_text())
+    manager = config['Visualization Manager']
+    topics = {d['Topic']['Value'] for d in manager['Displays'] if 'Topic' in d}
+    assert topics == {Topic.COSTMAP, Topic.SCAN, Topic.MARKERS, Topic.ODOM}
+    assert manager['Global Options']['Fixed Frame'] == 'odom'
+    goal_tool = next(t for t in manager['Tools'] if t['Class'].endswith('SetGoal'))
+    assert goal_tool['Topic']['Value'] == Topic.GOAL

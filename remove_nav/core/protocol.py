@@ -47,6 +47,7 @@ class Topic:
     STATE = 'remove/state'
     SIM_STATUS = 'remove/sim/status'
     EMERGENCY_STOP = 'platform/emergency_stop'
+    MARKERS = 'remove/markers'
 
 
 # Reasons a help request gives (``reason``), and who made it (``origin``).

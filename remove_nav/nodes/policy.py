@@ -15,6 +15,7 @@ explicit resume.
 """
 
 import dataclasses
+import math
 from typing import Optional
 
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
@@ -22,13 +23,14 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile
 from std_msgs.msg import Bool, String
+from visualization_msgs.msg import MarkerArray
 
 from remove_nav import conversions
 from remove_nav.core.costmap import obstacle_layer_from_occupancy
 from remove_nav.core.executor import StepError
 from remove_nav.core.loop import HOLD_KEYS, HuskyEmbodiment, LoopConfig, RemoveLoop
 from remove_nav.core.policy import EnsemblePolicy, PolicyFileError
-from remove_nav.core.protocol import (ACTION_SEQUENCE_SCHEMA, HELP_REQUEST_SCHEMA,
+from remove_nav.core.protocol import (ACTION_SEQUENCE_SCHEMA, HELP_REQUEST_SCHEMA, Mode,
                                       state_payload, through_indices, Topic)
 from remove_nav.core.settings import setting
 from remove_nav.nodes import (age_check, Diagnostics, OK, Reasons, run_node, stop_before_exit,
@@ -89,6 +91,11 @@ class PolicyNode(Node):
         self.create_timer(1.0 / cfg.control_hz, self._on_tick)
         self._publish_state()
         self.diagnostics = Diagnostics(self, self._diagnose)
+        # RViz: footprint, goal, the path driven and the help requests, twice a second, and
+        # only while someone looks.
+        self.marker_pub = self.create_publisher(MarkerArray, Topic.MARKERS, 10)
+        self._path, self._helps, self._epistemic = [], [], None
+        self.create_timer(0.5, self._publish_markers)
         self.get_logger().info(
             f'policy: {policy.members} members over {len(policy.action_set)} actions, '
             f'{cfg.control_hz:g} Hz, limits {cfg.max_linear_speed} m/s, '
@@ -97,6 +104,24 @@ class PolicyNode(Node):
     @property
     def mode(self):
         return self.loop.mode
+
+    def _publish_markers(self):
+        if not self.marker_pub.get_subscription_count():
+            return
+        cfg, loop = self.config, self.loop
+        label = f'{loop.mode}' + (f', epistemic {self._epistemic:.3g} nats'
+                                  if self._epistemic is not None else '')
+        self.marker_pub.publish(conversions.markers_msg(
+            self.now(), cfg.odom_frame, cfg.base_frame, cfg.body_half_length,
+            cfg.body_half_width, loop.goal, self._path, self._helps, label))
+
+    def _remember_path(self, pose):
+        if pose is None:
+            return
+        if not self._path or math.hypot(pose[0] - self._path[-1][0],
+                                        pose[1] - self._path[-1][1]) >= 0.1:
+            self._path.append((pose[0], pose[1]))
+            del self._path[:-5000]
 
     def _diagnose(self):
         cfg, loop, now = self.config, self.loop, self.now()
@@ -127,6 +152,10 @@ class PolicyNode(Node):
         for transition in transitions:
             if transition is None:
                 continue
+            if transition.mode == Mode.WAITING_FOR_HELP and self.loop.help is not None and \
+                    'pose' in self.loop.help:
+                pose = self.loop.help['pose']
+                self._helps = (self._helps + [(pose['x'], pose['y'], transition.reason)])[-50:]
             self.get_logger().info(f'{self._logged_mode} -> {transition.mode}' + (
                 f': {transition.reason}' if transition.reason else ''))
             self._logged_mode = transition.mode
@@ -215,8 +244,10 @@ class PolicyNode(Node):
             self.reasons.warn(*tick.hold)
         else:
             self.reasons.clear(*HOLD_KEYS)
+        self._remember_path(pose)
         out = tick.policy_output
         if out is not None:
+            self._epistemic = out.epistemic
             self.uncertainty_pub.publish(conversions.uncertainty_msg(
                 out.epistemic, out.aleatoric, out.total, now, self.config.base_frame))
         if tick.command is not None:      # a stopped robot falls silent after a few zeros
