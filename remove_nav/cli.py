@@ -21,6 +21,7 @@ BENCHMARKS = {
     'changepoint': 'per-update changepoint cost and memory after a million updates',
     'language': 'translator accuracy and latency per backend on the labelled instructions',
     'table': "the paper's table in simulation: DWA vs RE-MOVE with and without feedback",
+    'soak': 'the graph as separate processes for minutes: memory growth, CPU, command gaps',
 }
 
 

@@ -110,6 +110,19 @@ def _rise_words(request: HelpRequest) -> str:
 
 # --- plots ------------------------------------------------------------------------------
 
+def _save_with_legend(fig, handles, path):
+    """The legend below the axes, then the file; Noble's matplotlib 3.6 has no 'outside'."""
+    tight = {}
+    if handles:
+        style = dict(handles=handles, ncol=min(4, len(handles)), fontsize=9, frameon=False)
+        try:
+            fig.legend(loc='outside lower center', **style)
+        except ValueError:
+            fig.legend(loc='upper center', bbox_to_anchor=(0.5, 0.0), **style)
+            tight = {'bbox_inches': 'tight'}
+    fig.savefig(path, **tight)
+
+
 def _figure(width, height):
     from matplotlib.figure import Figure
     return Figure(figsize=(width, height), dpi=110, layout='constrained')
@@ -244,10 +257,7 @@ def plot_map(log: RunLog, path, scenario=None):
     ax.set_xlabel('x [m] (odom frame)')
     ax.set_ylabel('y [m] (odom frame)')
     ax.set_title(_title(log))
-    if handles:
-        fig.legend(handles=handles, loc='outside lower center', ncol=min(4, len(handles)),
-                   fontsize=9, frameon=False)
-    fig.savefig(path)
+    _save_with_legend(fig, handles, path)
 
 
 def _title(log: RunLog) -> str:
@@ -348,10 +358,7 @@ def plot_uncertainty(log: RunLog, path, threshold: Optional[float] = None,
         ax.set_xlim(min(float(a[0]) for a in times), max(float(a[-1]) for a in times))
     ax.set_title('When the policy was unsure: epistemic uncertainty and the changepoint '
                  'detector')
-    if handles:
-        fig.legend(handles=handles, loc='outside lower center', ncol=min(4, len(handles)),
-                   fontsize=9, frameon=False)
-    fig.savefig(path)
+    _save_with_legend(fig, handles, path)
 
 
 def plot_costmap(snapshot: CostmapSnapshot, path, number: int, goal=None, scenario=None,

@@ -54,3 +54,12 @@ def test_typed_instructions_reach_the_robot_and_help_requests_reach_the_operator
             if console.poll() is None:
                 console.kill()
         assert 'ROBOT ASKS FOR HELP: Help me past this' in out, out
+
+
+def test_the_console_shows_the_emergency_stop():
+    pressed = render('state', {'mode': 'WAITING_FOR_HELP', 'reason': 'emergency stop pressed',
+                               'estop': True})
+    released = render('state', {'mode': 'WAITING_FOR_HELP', 'estop': False,
+                                'reason': 'emergency stop released: say "resume" to go on'})
+    assert 'EMERGENCY STOP PRESSED' in pressed
+    assert 'EMERGENCY' not in released and 'say "resume"' in released

@@ -276,3 +276,47 @@ def test_a_real_robot_s_bag_drives_a_live_costmap_builder(tmp_path):
             maps = builder.maps_published
     assert result['/clock'] >= 3 * 40 * 0.95 and result['scan'] >= 30
     assert maps >= 0.8 * result['scan'], (maps, result)
+
+
+@pytest.mark.ros
+def test_publish_keeps_a_husky_s_namespaced_tf(tmp_path):
+    from rosbags.rosbag2 import Writer
+
+    from bagutil import odom_msg, scan_msg, TYPESTORE
+    from remove_nav.record import message_class
+    from remove_nav.replay import play_bag
+    from remove_sim import HuskyWorld, load_scenario
+    from rosutil import ros_context
+
+    TFMessage = message_class('tf2_msgs/msg/TFMessage')
+
+    path = tmp_path / 'husky'
+    with HuskyWorld(load_scenario('tree'), seed=0) as world, \
+            Writer(path, version=8) as writer:
+        scan_c = writer.add_connection('/a200_0000/sensors/lidar2d_0/scan',
+                                       'sensor_msgs/msg/LaserScan', typestore=TYPESTORE)
+        odom_c = writer.add_connection('/a200_0000/platform/odom/filtered',
+                                       'nav_msgs/msg/Odometry', typestore=TYPESTORE)
+        tf_c = writer.add_connection('/a200_0000/tf', 'tf2_msgs/msg/TFMessage',
+                                     typestore=TYPESTORE)
+        for k in range(5):
+            t = 1.7e9 + 0.1 * k
+            writer.write(odom_c, int(t * 1e9), TYPESTORE.serialize_cdr(
+                odom_msg(world.pose(), world.velocity(), t), odom_c.msgtype))
+            writer.write(scan_c, int(t * 1e9) + 1000, TYPESTORE.serialize_cdr(
+                scan_msg(world.scan(), t), scan_c.msgtype))
+            writer.write(tf_c, int(t * 1e9) + 2000, TYPESTORE.serialize_cdr(
+                TYPESTORE.types['tf2_msgs/msg/TFMessage'](transforms=[]), tf_c.msgtype))
+    said = []
+    with ros_context() as context:
+        result = play_bag(path, rate=1.0, goal=(10.0, 0.0), context=context, wait_s=0.5,
+                          topics={'scan': 'a200_0000/sensors/lidar2d_0/scan',
+                                  'odom': 'a200_0000/platform/odom/filtered'},
+                          log=said.append)
+    assert result.get('scan') == 5 and result.get('odom') == 5
+    if TFMessage is None:
+        # The ros-jazzy wheels here have no tf2_msgs: it is kept, and says why it cannot go.
+        assert any(line.startswith('skipping /a200_0000/tf: type tf2_msgs/msg/TFMessage')
+                   for line in said), said
+    else:
+        assert result.get('/a200_0000/tf') == 5
