@@ -385,3 +385,21 @@ def test_translation_is_frozen(translators):
 def test_the_steps_that_drive_through_something_are_marked(text, through):
     got = Translator(load_action_set('husky')).translate(text)
     assert got.status == 'ok' and got.through == through, (got.steps, got.through)
+
+
+def test_descriptions_of_the_scene_are_context_not_commands(translators):
+    cases = _load('instructions_scene.yaml')['cases']
+    husky = translators['husky']
+    misses = []
+    for case in cases:
+        got = husky.translate(case['text'])
+        if case.get('reject'):
+            if got.status != 'rejected' or got.steps:
+                misses.append(f'{case["text"]!r} should be refused, got {got.steps}')
+        elif got.status != 'ok' or got.steps != _expected(case):
+            misses.append(f'{case["text"]!r}: {got.status} {got.steps} {got.error}')
+    refusals = [c for c in cases if c.get('reject')]
+    missed_refusals = [m for m in misses if 'should be refused' in m]
+    assert not missed_refusals, missed_refusals          # nothing that must not move, moves
+    assert 1 - len(misses) / len(cases) >= 0.95, '\n'.join(misses)
+    assert len(refusals) >= 5

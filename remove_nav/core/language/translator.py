@@ -22,6 +22,7 @@ import json
 from typing import List, Optional, Sequence, Tuple
 
 from remove_nav.core.actions import ActionSet
+from remove_nav.core.language.context import split_context
 from remove_nav.core.language.llm import LlmBackend
 from remove_nav.core.language.parser import InstructionParser
 from remove_nav.core.language.settings import TranslatorSettings
@@ -194,6 +195,11 @@ class Translator:
         reason = screen(text, self.settings.max_chars)
         if reason:
             return self._reject(reason)
+        # "It is just a cloth, go forward 2 m": the description is context, not a command.
+        text, context = split_context(text)
+        if context and not text.strip():
+            return self._reject('That tells me about the scene, thank you; now tell me what to '
+                                f'do, for example {self.parser.example()!r}.')
         parse = self.parser.parse(text, previous)
         if parse.hard and parse.error:
             return self._reject(parse.error, parse)
