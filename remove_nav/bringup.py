@@ -10,7 +10,6 @@ import argparse
 import contextlib
 import pathlib
 import sys
-import threading
 import time
 from typing import List, Optional
 
@@ -79,28 +78,6 @@ def ros_args(params_file) -> List[str]:
 
 
 @contextlib.contextmanager
-def spinning(executor, period_s: float = 0.05):
-    """
-    Spin ``executor`` on a thread of its own for the ``with`` block; when the block ends the
-    thread has stopped, so the executor can be shut down and the nodes destroyed safely
-    (``executor.spin`` on a thread races with both).
-    """
-    stop = threading.Event()
-
-    def loop():
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=period_s)
-
-    thread = threading.Thread(target=loop, name='spinning', daemon=True)
-    thread.start()
-    try:
-        yield thread
-    finally:
-        stop.set()
-        thread.join(timeout=5.0)
-
-
-@contextlib.contextmanager
 def running(nodes, context=None, threads: int = 4):
     """A MultiThreadedExecutor with ``nodes``; destroys them afterwards."""
     executor = MultiThreadedExecutor(num_threads=threads, context=context)
@@ -139,7 +116,6 @@ class Lockstep:
         self.executor = SingleThreadedExecutor(context=context)
         for node in nodes:
             self.executor.add_node(node)
-        self.callbacks = 0
 
     def warm_up(self, quiet_s: float = 0.2, limit_s: float = 5.0):
         """Let discovery match every publisher with its subscribers before the first cycle."""
@@ -173,7 +149,6 @@ class Lockstep:
                 continue
             handler()
             handled += 1
-            self.callbacks += 1
             if handler.exception() is not None:
                 raise handler.exception()
         raise RuntimeError(f'lockstep: the graph did not settle within {limit} callbacks')

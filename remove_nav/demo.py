@@ -25,12 +25,12 @@ def _observer(context):
     from rclpy.qos import DurabilityPolicy, QoSProfile
     from std_msgs.msg import String
 
-    from remove_nav.core.protocol import Topic
+    from remove_nav.core.protocol import Mode, Topic
 
     class Observer(Node):
         def __init__(self):
             super().__init__('demo_observer', context=context)
-            self.status, self.mode = None, 'IDLE'
+            self.status, self.mode = None, Mode.IDLE
             self.helps, self.instructions, self.feedback = [], [], []
             latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
             self.create_subscription(String, Topic.SIM_STATUS, self._status, 10)

@@ -34,11 +34,8 @@ from remove_nav.core.safety import velocity_limit
 from remove_nav.core.transport import (obstacle_layer_as_sent, pose_as_sent, scan_as_sent,
                                        time_as_sent)
 from remove_sim.evaluation import nearest_obstacle
-from remove_sim.operator import ReplySchedule, ScriptedOperator
+from remove_sim.operator import REPLY_DELAY_S, ReplySchedule, ScriptedOperator
 from remove_sim.world import HuskyWorld
-
-REPLY_DELAY_S = 1.0
-"""The scripted operator's time to answer [s] (its node's ``reply_delay_s``)."""
 
 
 @dataclasses.dataclass

@@ -25,6 +25,7 @@ PASS_CLEARANCE = 0.6
 ROOMY_CLEARANCE = 1.25
 MAX_TOLD = 2.0             # [m] the most driving one answer asks for
 HORIZON = 5.0              # [m] how far ahead the operator deals with what is in the way
+REPLY_DELAY_S = 1.0        # [s] the time it takes to answer
 
 
 def _wrap_deg(angle):

@@ -24,7 +24,7 @@ from remove_nav.core.protocol import HELP_REQUEST_SCHEMA, SIM_STATUS_SCHEMA, Top
 from remove_nav.core.settings import ConfigError, setting, Settings
 from remove_nav.nodes import Diagnostics, OK, run_node
 from remove_nav.params import declare_settings
-from remove_sim.operator import ReplySchedule, ScriptedOperator
+from remove_sim.operator import REPLY_DELAY_S, ReplySchedule, ScriptedOperator
 from remove_sim.scenario import load_scenario
 from remove_sim.world import HuskyConfig, HuskyWorld
 
@@ -257,8 +257,8 @@ class OperatorNodeConfig(Settings):
                             'husky_sim).', read_only=True)
     seed: int = setting(0, 'Scenario seed (the same as husky_sim) and phrasing seed.', low=0,
                         read_only=True)
-    reply_delay_s: float = setting(1.0, 'Time it takes to answer, in sim time [s].', low=0.0,
-                                   high=60.0)
+    reply_delay_s: float = setting(REPLY_DELAY_S, 'Time it takes to answer, in sim time [s].',
+                                   low=0.0, high=60.0)
 
 
 class ScriptedOperatorNode(Node):

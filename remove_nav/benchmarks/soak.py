@@ -25,6 +25,8 @@ import time
 import numpy as np
 import yaml
 
+from remove_nav.core.protocol import Mode, Topic
+
 NODES = ('husky_sim', 'costmap_builder', 'policy', 'uncertainty_monitor', 'language_feedback')
 LIDAR_HZ = 40.0
 CONTROL_PERIOD_S = 0.05
@@ -84,18 +86,18 @@ class _Probe:
         self.mode, self.pose, self.goals = None, None, 0
         self.measuring = False
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.goal_pub = self.node.create_publisher(PoseStamped, 'goal_pose', 10)
+        self.goal_pub = self.node.create_publisher(PoseStamped, Topic.GOAL, 10)
         self.rng = np.random.default_rng(0)
         n = self.node
-        n.create_subscription(TwistStamped, 'cmd_vel', self._cmd, 50)
-        n.create_subscription(LaserScan, 'scan', self._scan, qos_profile_sensor_data)
-        n.create_subscription(OccupancyGrid, 'remove/costmap', self._map, 10)
-        n.create_subscription(String, 'remove/state', self._state, latched)
-        n.create_subscription(Odometry, 'odom', self._odom, 10)
+        n.create_subscription(TwistStamped, Topic.CMD_VEL, self._cmd, 50)
+        n.create_subscription(LaserScan, Topic.SCAN, self._scan, qos_profile_sensor_data)
+        n.create_subscription(OccupancyGrid, Topic.COSTMAP, self._map, 10)
+        n.create_subscription(String, Topic.STATE, self._state, latched)
+        n.create_subscription(Odometry, Topic.ODOM, self._odom, 10)
         n.create_subscription(DiagnosticArray, '/diagnostics', self._diagnostics, 10)
 
     def _cmd(self, msg):
-        if self.measuring and self.mode == 'NAVIGATING':
+        if self.measuring and self.mode == Mode.NAVIGATING:
             self.cmd_stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 
     def _scan(self, _):
@@ -113,7 +115,7 @@ class _Probe:
         if mode != self.mode:
             self.cmd_stamps.append(None)        # a gap across modes is not a late command
         self.mode = mode
-        if mode == 'GOAL_REACHED' and self.pose is not None:
+        if mode == Mode.GOAL_REACHED and self.pose is not None:
             self._new_goal()
 
     def _new_goal(self):
@@ -126,7 +128,7 @@ class _Probe:
         self.goals += 1
 
     def _diagnostics(self, msg):
-        if not self.measuring or self.mode != 'NAVIGATING':
+        if not self.measuring or self.mode != Mode.NAVIGATING:
             return
         self.stale += sum(s.name in ('policy: odom', 'policy: costmap') and s.level[0] != 0
                           for s in msg.status)

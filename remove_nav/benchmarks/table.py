@@ -34,6 +34,7 @@ from typing import List
 import numpy as np
 
 from remove_nav.core import husky
+from remove_nav.core.protocol import Mode
 
 METHODS = ('dwa', 'remove_no_feedback', 'remove')
 SCENARIOS = ('scenario1', 'scenario2', 'scenario3')
@@ -419,7 +420,7 @@ def figure(report: dict, records: List[dict], path: pathlib.Path):
             modes = r.get('path_modes')
             if m == 'remove' and modes:
                 # Who drove: the operator's steps drawn over the policy's path.
-                told = np.array([mode == 'EXECUTING_FEEDBACK' for mode in modes[:-1]])
+                told = np.array([mode == Mode.EXECUTING_FEEDBACK for mode in modes[:-1]])
                 for k in np.nonzero(told)[0]:
                     ax.plot(track[k:k + 2, 0], track[k:k + 2, 1], color='#2ca02c', lw=3.5,
                             solid_capstyle='round',

@@ -74,14 +74,6 @@ class LoopConfig(Settings):
                                      '(Husky A200: 0.34).', low=0.0, high=5.0)
     executor: ExecutorConfig = setting(ExecutorConfig(), 'Executing operator steps.')
 
-    @classmethod
-    def of(cls, settings) -> 'LoopConfig':
-        """The loop's part of a larger settings object (a node's) or of a mapping."""
-        names = [f.name for f in dataclasses.fields(cls)]
-        if isinstance(settings, dict):
-            return cls.from_mapping({k: v for k, v in settings.items() if k in names})
-        return cls(**{name: getattr(settings, name) for name in names})
-
 
 @dataclasses.dataclass(frozen=True)
 class Decision:

@@ -62,7 +62,8 @@ class PolicyNode(Node):
             policy = (EnsemblePolicy.load(cfg.model_path) if cfg.model_path
                       else EnsemblePolicy.load_default())
         self.policy = policy
-        self.loop = RemoveLoop(HuskyEmbodiment(policy, LoopConfig.of(cfg)), LoopConfig.of(cfg))
+        # The node's settings are the loop's, and a few of its own.
+        self.loop = RemoveLoop(HuskyEmbodiment(policy, cfg), cfg)
         self.costmap_config = self.loop.body.costmap
         self.reasons = Reasons(self.get_logger())
         self._obstacle = None
