@@ -114,6 +114,7 @@
     action_set: husky            # config/actions/<name>.yaml, or a path
     queue_size: 8                # instructions waiting for the language model
     confirm_timeout_s: 120.0     # a plan awaiting "yes" expires [s]
+    view_max_age_s: 2.0          # "through it" is grounded in a remove/costmap this fresh [s]
     translator:
       max_chars: 500             # longer instructions are refused
       small_distance_m: 0.5      # "a bit" [m]
@@ -134,6 +135,15 @@
         max_tokens: 160
         seed: 0
         max_restarts: 3
+      grounding:                 # "drive through it", "go around the tree on the left"
+        hidden_depth: 1.0        # depth behind the near face the LiDAR sees [m]
+        end_margin: 0.3          # the chassis ends this far past the far side [m]
+        side_margin: 0.0         # detour clearance beyond the cells' 0.35 m growth [m]
+        stop_distance: 0.3       # = policy estop_distance: detours keep it clear [m]
+        min_angle_deg: 20.0      # detour headings tried [degrees]
+        max_angle_deg: 80.0
+        angle_step_deg: 5.0
+        round_m: 0.05            # distances rounded up to this [m]
 
 /**/dwa_baseline:              # the classical baseline; runs instead of policy, never beside it
   ros__parameters:

@@ -27,6 +27,7 @@ import numpy as np
 
 from remove_nav.core.costmap import CostmapBuilder, CostmapConfig
 from remove_nav.core.executor import told_distance
+from remove_nav.core.language.grounding import View
 from remove_nav.core.loop import HuskyEmbodiment, LoopConfig, RemoveLoop
 from remove_nav.core.monitor import HelpMonitor, MonitorConfig
 from remove_nav.core.protocol import Mode
@@ -107,7 +108,8 @@ class _Sensing:
 def run_episode(world: HuskyWorld, policy, monitor: Optional[MonitorConfig] = None,
                 translator=None, seed: int = 0, config: Optional[LoopConfig] = None,
                 max_helps: int = 10, give_up_s: float = 0.0,
-                reply_delay_s: float = REPLY_DELAY_S, listen: bool = True) -> EpisodeResult:
+                reply_delay_s: float = REPLY_DELAY_S, listen: bool = True,
+                phrasing: str = 'metric') -> EpisodeResult:
     """
     Drive one episode with the RE-MOVE loop, as the graph would (see the module docstring).
 
@@ -121,13 +123,16 @@ def run_episode(world: HuskyWorld, policy, monitor: Optional[MonitorConfig] = No
     :param give_up_s: end the episode (``stuck``) when the base has not moved 0.1 m for this
         long [s]; 0: only goal, collision and the time limit end it.
     :param listen: False: no monitor at all (the policy alone, for calibration).
+    :param phrasing: the scripted operator's words at an obstacle: ``metric`` (turns and
+        metres) or ``grounded`` ("go around the crate on the left", left to the robot's cost
+        map); see :class:`~remove_sim.operator.ScriptedOperator`.
     """
     config = config or LoopConfig()
     loop = RemoveLoop(HuskyEmbodiment(policy, config), config)
     watcher = HelpMonitor(monitor) if listen else None
     sensing = _Sensing(world, loop.body.costmap, config.control_hz)
     sc = world.scenario
-    operator = ScriptedOperator(sc.obstacles, world.goal, seed=seed)
+    operator = ScriptedOperator(sc.obstacles, world.goal, seed=seed, phrasing=phrasing)
     schedule = ReplySchedule(reply_delay_s)
     dt = 1.0 / config.control_hz
     helps, poses, modes, epistemic = [], [], [], []
@@ -175,7 +180,7 @@ def run_episode(world: HuskyWorld, policy, monitor: Optional[MonitorConfig] = No
                 if translator is not None and len(helps) <= max_helps:
                     schedule.hear(asked, t)
             if translator is not None and schedule.due(t) and \
-                    _answer(loop, operator, translator, helps[-1], pose, t, changed):
+                    _answer(loop, operator, translator, sensing, helps[-1], pose, t, changed):
                 command = loop.body.zero     # the node sends zero at once on a stop
         before = world.distance_travelled
         world.step(*command, dt)
@@ -188,14 +193,19 @@ def run_episode(world: HuskyWorld, policy, monitor: Optional[MonitorConfig] = No
                          policy_distance)
 
 
-def _answer(loop, operator, translator, event, pose, t, changed) -> bool:
+def _answer(loop, operator, translator, sensing, event, pose, t, changed) -> bool:
     """
     The person speaks; the language node translates; the policy takes the steps.
 
     :return: True when the words were a stop (the policy node stops the base at once).
     """
     answer = operator.answer(pose)
-    translation = translator.translate(answer.text)
+    view = None if sensing.layer is None else View(sensing.layer, sensing.config)
+    translation = translator.translate(answer.text, view=view)
+    if translation.status == 'rejected' and answer.fallback:
+        # The robot said it could not work it out; the person says it in turns and metres.
+        answer = dataclasses.replace(answer, text=f'{answer.text} / {answer.fallback}')
+        translation = translator.translate(answer.fallback, view=view)
     event.instruction, event.status = answer.text, translation.status
     event.steps = translation.steps
     if translation.status != 'ok':

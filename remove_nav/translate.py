@@ -1,15 +1,47 @@
 """
 ``remove-nav translate``: one instruction -> the steps it becomes, as one JSON object.
 
+With ``--scene NAME --seed S --pose X Y YAW`` the robot is placed at that pose in the seeded
+scenario world (its odom frame), takes its LiDAR scan there and builds its cost map as the
+``costmap_builder`` node would; references said without an amount ("drive through it", "go
+around the tree on the left") are grounded in that view. Without a view they get a question.
+
 Exit code 0 for ``ok`` and ``confirm`` (an LLM plan that would wait for the operator's yes),
-1 for ``rejected``, 2 for a usage error (an unknown action set).
+1 for ``rejected``, 2 for a usage error (an unknown action set or scenario, a bad pose).
 """
 
 import argparse
+import dataclasses
+import math
 import sys
 
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.settings import ConfigError
+
+
+def view_at(scene: str, seed: int, pose):
+    """
+    The robot's view at ``pose`` = ``(x [m], y [m], yaw [rad])`` in the seeded scenario world:
+    one simulated LiDAR scan there, through the cost map builder and the published map's
+    0..100 scaling, as the language node receives it.
+
+    :raises ConfigError: for an unknown scenario or a bad file.
+    """
+    from remove_nav.core.costmap import CostmapBuilder
+    from remove_nav.core.language.grounding import View
+    from remove_nav.core.transport import obstacle_layer_as_sent, scan_as_sent
+    from remove_sim.scenario import load_scenario, Pose2D
+    from remove_sim.world import HuskyWorld
+
+    scenario = load_scenario(scene).sample(seed)
+    scenario = dataclasses.replace(scenario, start=Pose2D(*(float(v) for v in pose)))
+    with HuskyWorld(scenario, seed=seed) as world:
+        scan = world.scan()
+        builder = CostmapBuilder()
+        grid = builder.update(**scan_as_sent(scan.ranges, scan.angle_min, scan.angle_increment,
+                                             scan.range_min, scan.range_max),
+                              robot_pose=world.pose(), goal=world.goal)
+    return View(obstacle_layer_as_sent(grid, builder.config), builder.config)
 
 
 def main(argv=None) -> int:
@@ -26,20 +58,32 @@ def main(argv=None) -> int:
                         help='parser only: never start the language model')
     parser.add_argument('--model', metavar='GGUF', help='language model file (default: the '
                                                         'bundled SmolLM2-135M-Instruct)')
+    view = parser.add_argument_group(
+        'the robot\'s view', 'ground "through it", "around the tree on the left" in the cost map '
+        'the robot builds at a pose of a seeded scenario world')
+    view.add_argument('--scene', metavar='NAME', help='scenario name or YAML path')
+    view.add_argument('--seed', type=int, default=0, help='scenario seed (default 0)')
+    view.add_argument('--pose', type=float, nargs=3, metavar=('X', 'Y', 'YAW'),
+                      help='robot pose in the world\'s odom frame [m, m, rad]')
     args = parser.parse_args(argv)
+    if (args.scene is None) != (args.pose is None):
+        parser.error('--scene and --pose go together')
+    if args.pose is not None and not all(math.isfinite(v) for v in args.pose):
+        parser.error(f'--pose must be three finite numbers, got {args.pose}')
     from remove_nav.core.language import LlmSettings, Translator, TranslatorSettings
     try:
         action_set = load_action_set(args.actions)
+        seen = view_at(args.scene, args.seed, args.pose) if args.scene else None
     except ConfigError as exc:
         print(f'remove-nav translate: {exc}', file=sys.stderr)
         return 2
-    translation = Translator(action_set).translate(args.text)
+    translation = Translator(action_set).translate(args.text, view=seen)
     if translation.status == 'rejected' and translation.unexplained and not args.no_llm:
         # Only words the parser could not account for are worth the model's load time.
         settings = TranslatorSettings(llm=LlmSettings(model_path=args.model or ''))
         with Translator.with_llm(action_set, settings) as translator:
             if translator.llm is not None:
                 translator.llm.wait_ready(settings.llm.load_timeout_s)
-            translation = translator.translate(args.text)
+            translation = translator.translate(args.text, view=seen)
     print(translation.to_json())
     return 1 if translation.status == 'rejected' else 0

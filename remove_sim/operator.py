@@ -78,6 +78,10 @@ class Answer:
     case: str                  # 'through', 'around', 'clear', 'turn'
     obstacle: str = ''
     told_m: float = 0.0        # metres of driving the words ask for
+    turn_deg: float = 0.0      # the turn said first [degrees, + = left]
+    # What the person says when the robot cannot work out grounded words ("I see no clear
+    # way round it"): the same answer in turns and metres. Empty for metric answers.
+    fallback: str = ''
 
 
 class ScriptedOperator:
@@ -87,12 +91,22 @@ class ScriptedOperator:
     :param obstacles: the concrete scenario's obstacles.
     :param goal: ``(x, y)`` [m].
     :param seed: for the choice of phrasing.
+    :param phrasing: ``metric`` (turns and metres, always) or ``grounded``: at an obstacle the
+        person names it and a side and leaves the distances to the robot ("go around the crate
+        on the left", "it's just a cloth, drive through it"), as people do; the metric words
+        only when the robot says it cannot work them out.
     """
 
-    def __init__(self, obstacles: Sequence[Obstacle], goal, seed: int = 0):
+    PHRASINGS = ('metric', 'grounded')
+
+    def __init__(self, obstacles: Sequence[Obstacle], goal, seed: int = 0,
+                 phrasing: str = 'metric'):
+        if phrasing not in self.PHRASINGS:
+            raise ValueError(f'phrasing must be one of {self.PHRASINGS}, got {phrasing!r}')
         self.obstacles = tuple(obstacles)
         self.goal = (float(goal[0]), float(goal[1]))
         self.rng = np.random.default_rng(seed)
+        self.phrasing = phrasing
 
     def _say(self, *options):
         return options[int(self.rng.integers(len(options)))]
@@ -159,9 +173,31 @@ class ScriptedOperator:
                            f'carry on straight ahead, {metres:g} m',
                            f'keep going forward about {metres:g} meters')
             return Answer(self._then(face_goal, go), 'clear', name, metres)
-        if not obstacle.solid:
-            return self._through(pose, name)
-        return self._around(pose, obstacle, name)
+        answer = self._through(pose, name) if not obstacle.solid else \
+            self._around(pose, obstacle, name)
+        return self._grounded(answer, pose, obstacle) if self.phrasing == 'grounded' else answer
+
+    def _grounded(self, answer: Answer, pose, obstacle) -> Answer:
+        """The answer in words about the obstacle, the metric one kept as the fallback."""
+        name = answer.obstacle
+        if answer.case == 'through':
+            # Facing a way through first when the metric answer turns.
+            turn, _, _ = answer.text.rpartition(', then ')
+            go = self._say('drive through it', f"it's just a {name}, drive through it",
+                           f'push through the {name}', f'go through the {name}, it is soft')
+            return dataclasses.replace(answer, text=self._then(turn, go), told_m=0.0,
+                                       fallback=answer.text)
+        if answer.case != 'around':
+            return answer
+        # The side the metric answer turns to; straight on, the side the obstacle leaves.
+        x, y, yaw = pose
+        bearing = math.atan2(obstacle.y - y, obstacle.x - x) - yaw
+        side = 'left' if answer.turn_deg > 0 else 'right' if answer.turn_deg < 0 else \
+            'left' if math.sin(bearing) < 0 else 'right'
+        other = 'right' if side == 'left' else 'left'
+        text = self._say(f'go around the {name} on the {side}', f'pass it on the {side}',
+                         f'keep the {name} on your {other}', f'go past the {name} on the {side}')
+        return dataclasses.replace(answer, text=text, told_m=0.0, fallback=answer.text)
 
     def _through(self, pose, name) -> Answer:
         """Through a pliable obstacle: face a way through it clear of anything solid, drive."""
@@ -206,7 +242,8 @@ class ScriptedOperator:
         go = self._say(f'go forward {d:g} m', f'drive {d:g} meters forward',
                        f'go ahead {d:g} m')
         case = 'around' if -clear >= HORIZON else 'turn'
-        return Answer(self._then(self._turn_words(float(degrees)), go), case, name, d)
+        return Answer(self._then(self._turn_words(float(degrees)), go), case, name, d,
+                      float(degrees))
 
     def _clear_way(self, start, heading):
         """

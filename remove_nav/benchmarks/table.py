@@ -68,6 +68,7 @@ class Task:
     give_up_s: float
     keep_path: bool = False
     ros: bool = False
+    phrasing: str = 'metric'
 
 
 # --- one trial (runs in a worker process) -----------------------------------------------------
@@ -154,7 +155,8 @@ def run_trial(task: Task) -> dict:
             config = LoopConfig(help_timeout_s=0.0 if answered else NO_FEEDBACK_TIMEOUT_S)
             result = run_episode(world, parts['policy'], parts['monitor'],
                                  parts['translator'] if answered else None, seed=task.seed,
-                                 config=config, give_up_s=task.give_up_s)
+                                 config=config, give_up_s=task.give_up_s,
+                                 phrasing=task.phrasing)
         obstacles = world.scenario.obstacles
         helps = []
         for h in result.helps:

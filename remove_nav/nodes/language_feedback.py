@@ -1,8 +1,10 @@
 """
 ``language_feedback``: the operator's words -> a validated action sequence for the policy.
 
-Subscribes ``remove/instruction`` (``std_msgs/String``, free text) and ``remove/help_request``;
-publishes ``remove/action_sequence`` (JSON, schema ``remove/action_sequence/v1``) and
+Subscribes ``remove/instruction`` (``std_msgs/String``, free text), ``remove/help_request``
+and ``remove/costmap`` (the robot's view: "drive through it", "go around the tree on the left"
+are grounded in the latest map, no older than ``view_max_age_s``; the steps worked out are
+said back in the feedback and carried out without a "yes"); publishes ``remove/action_sequence`` (JSON, schema ``remove/action_sequence/v1``) and
 ``remove/feedback`` (JSON, schema ``remove/feedback/v1``: accepted with the steps and their
 source, awaiting confirmation, or rejected with the reason).
 
@@ -19,12 +21,14 @@ import queue
 import re
 import threading
 
+from nav_msgs.msg import OccupancyGrid
 from rclpy.node import Node
 from std_msgs.msg import String
 
 from remove_nav import conversions
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.language import Translator, TranslatorSettings
+from remove_nav.core.language.grounding import View
 from remove_nav.core import protocol
 from remove_nav.core.protocol import HELP_REQUEST_SCHEMA, Topic
 from remove_nav.core.settings import setting, Settings
@@ -48,6 +52,10 @@ class LanguageNodeConfig(Settings):
                               'are refused with a reason.', low=1, high=1000, read_only=True)
     confirm_timeout_s: float = setting(120.0, 'A plan awaiting "yes" expires after this [s].',
                                        low=1.0, high=3600.0)
+    view_max_age_s: float = setting(
+        2.0, 'References said without an amount ("through it") are grounded in the latest '
+             'remove/costmap no older than this [s]; older or none: the answer asks how far.',
+        low=0.1, high=60.0)
     translator: TranslatorSettings = setting(TranslatorSettings(), 'How text becomes steps.')
 
 
@@ -64,6 +72,7 @@ class LanguageFeedbackNode(Node):
         self.sequences_sent = 0
         self._pending = None            # (translation, text, stamp) awaiting "yes"
         self._help = None
+        self._costmap = None            # the latest remove/costmap: the robot's view
         self._previous = None
         self._said_llm_state = None
         self._lock = threading.Lock()
@@ -72,6 +81,7 @@ class LanguageFeedbackNode(Node):
         self.feedback_pub = self.create_publisher(String, Topic.FEEDBACK, 10)
         self.create_subscription(String, Topic.INSTRUCTION, self._on_instruction, 100)
         self.create_subscription(String, Topic.HELP_REQUEST, self._on_help, 10)
+        self.create_subscription(OccupancyGrid, Topic.COSTMAP, self._on_costmap, 1)
         self._worker = threading.Thread(target=self._work, name='language-llm', daemon=True)
         self._worker.start()
         self.create_timer(1.0, self._report_llm_state)
@@ -127,6 +137,24 @@ class LanguageFeedbackNode(Node):
         except ValueError as exc:
             self.get_logger().warn(f'help request ignored: {exc}')
 
+    def _on_costmap(self, msg):
+        self._costmap = msg             # decoded only when an instruction needs it
+
+    def _view(self):
+        """The robot's view for grounding, or None (no map, or too old, or malformed)."""
+        msg = self._costmap
+        if msg is None:
+            return None
+        age = self.now() - conversions.to_seconds(msg.header.stamp)
+        if age > self.config.view_max_age_s:
+            return None
+        info = msg.info
+        try:
+            return View.from_occupancy(msg.data, info.width, info.height, info.resolution)
+        except ValueError as exc:
+            self.get_logger().warn(f'remove/costmap not used as a view: {exc}')
+            return None
+
     def _on_instruction(self, msg):
         text = msg.data if isinstance(msg.data, str) else ''
         with self._lock:
@@ -149,7 +177,8 @@ class LanguageFeedbackNode(Node):
             self._feedback('accepted', text, 'Resuming: the policy drives again.',
                            command='resume', steps=[])
             return
-        quick = self.parser_only.translate(text, self._previous)
+        view = self._view()
+        quick = self.parser_only.translate(text, self._previous, view)
         if quick.command in ('stop', 'cancel') and quick.status == 'ok':
             with self._lock:
                 self._pending = None
@@ -161,7 +190,7 @@ class LanguageFeedbackNode(Node):
             self._execute(quick, text)
             return
         try:
-            self._queue.put_nowait(text)
+            self._queue.put_nowait((text, view))
         except queue.Full:
             self._feedback('rejected', text, 'Too many instructions at once; wait for my '
                                              'answer to the last ones.',
@@ -169,11 +198,12 @@ class LanguageFeedbackNode(Node):
 
     def _work(self):
         while True:
-            text = self._queue.get()
-            if text is None:
+            item = self._queue.get()
+            if item is None:
                 return
+            text, view = item
             try:
-                translation = self.translator.translate(text, self._previous)
+                translation = self.translator.translate(text, self._previous, view)
             except Exception as exc:  # noqa: B902 a translator bug must not kill the worker
                 self._feedback('rejected', text, f'internal error: {exc}', error=str(exc))
                 continue
@@ -196,9 +226,10 @@ class LanguageFeedbackNode(Node):
         self._previous = translation.steps
         self._send('execute', text, translation.steps, translation.source or 'parser',
                    translation.through)
-        self._feedback('accepted', text, self.translator.describe(translation.steps,
-                                                                  confirm=False),
-                       source=translation.source, steps=translation.steps)
+        said = translation.message if translation.grounded else \
+            self.translator.describe(translation.steps, confirm=False)
+        self._feedback('accepted', text, said, source=translation.source,
+                       steps=translation.steps)
 
     def destroy_node(self):
         while True:

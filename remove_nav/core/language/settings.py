@@ -47,6 +47,31 @@ class LlmSettings(Settings):
 
 
 @dataclasses.dataclass(frozen=True)
+class GroundingSettings(Settings):
+    """How references are turned into distances and turns."""
+
+    hidden_depth: float = setting(
+        1.0, 'Depth assumed behind the near face the LiDAR sees [m] (a table, a crate, a '
+             'trunk); a deeper face seen counts instead.', low=0.0, high=10.0)
+    end_margin: float = setting(
+        0.3, 'How far past the far side the chassis ends [m].', low=0.0, high=5.0)
+    side_margin: float = setting(
+        0.0, 'Clearance of the chassis from obstacle cells on a detour [m], beyond the '
+             "cells' own growth by the inflation radius (0.35 m: what the emergency stop "
+             'keeps too).', low=0.0, high=2.0)
+    stop_distance: float = setting(
+        0.3, "The policy's emergency-stop distance ahead of the chassis [m]: detours keep it "
+             'clear, so their guarded steps are not stopped.', low=0.0, high=5.0)
+    min_angle_deg: float = setting(20.0, 'Shallowest detour heading tried, off the original '
+                                         'heading [degrees].', low=1.0, high=89.0)
+    max_angle_deg: float = setting(80.0, 'Steepest detour heading tried [degrees].', low=1.0,
+                                   high=89.0)
+    angle_step_deg: float = setting(5.0, 'Between detour headings tried [degrees].', low=1.0,
+                                    high=45.0)
+    round_m: float = setting(0.05, 'Distances are rounded up to this [m].', low=0.01, high=1.0)
+
+
+@dataclasses.dataclass(frozen=True)
 class TranslatorSettings(Settings):
     """
     How operator text becomes steps: input limits, what vague amounts mean, the LLM.
@@ -67,6 +92,8 @@ class TranslatorSettings(Settings):
     confirm_llm: bool = setting(
         True, 'LLM plans wait for the operator to confirm (status confirm) before moving.')
     llm: LlmSettings = setting(LlmSettings(), 'The local LLM fallback.')
+    grounding: GroundingSettings = setting(
+        GroundingSettings(), '"Through it", "around it on the left": grounded in the cost map.')
 
     def small_amount(self, unit: str) -> float:
         """What "a bit" means in ``unit`` (``m``, ``deg``, ``s`` or ``cells``)."""

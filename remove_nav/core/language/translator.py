@@ -23,6 +23,8 @@ from typing import List, Optional, Sequence, Tuple
 
 from remove_nav.core.actions import ActionSet
 from remove_nav.core.language.context import split_context
+from remove_nav.core.language.grounding import Grounder, GroundingError, integrate, View
+from remove_nav.core.language.references import find_references, THROUGH, TOWARDS
 from remove_nav.core.language.llm import LlmBackend
 from remove_nav.core.language.parser import InstructionParser
 from remove_nav.core.language.settings import TranslatorSettings
@@ -53,6 +55,8 @@ class Translation:
     :param corrections: ``(as typed, read as)`` spelling slips the parser corrected.
     :param through: indices of the steps the person said go through something; the robot's
         stop does not hold them back (they run slower, and only as far as said).
+    :param grounded: what was worked out from the robot's view for references said without
+        an amount ("to pass the tree on the left; it is 1.4 m ahead"), one per reference.
     """
 
     status: str
@@ -64,6 +68,7 @@ class Translation:
     unexplained: Tuple[str, ...] = ()
     corrections: Tuple[Tuple[str, str], ...] = ()
     through: Tuple[int, ...] = ()
+    grounded: Tuple[str, ...] = ()
 
     def __post_init__(self):
         if self.status not in STATUSES:
@@ -89,12 +94,14 @@ class Translation:
 
 
 def describe(steps: Sequence[dict], action_set: Optional[ActionSet] = None,
-             confirm: bool = True) -> str:
+             confirm: bool = True, grounded: Sequence[str] = ()) -> str:
     """
     A plan in words: ``I understood: turn left 90 degrees, forward 2 m. Reply yes to execute.``
 
     :param action_set: gives each action's unit; without it the Husky and grid names are known.
     :param confirm: end with the request to confirm.
+    :param grounded: what was worked out from the view; the plan is then said as what the
+        robot will do: ``I will turn left 35 degrees, forward 1.6 m, ... (to pass ...).``
     """
     parts = []
     for step in steps:
@@ -107,7 +114,10 @@ def describe(steps: Sequence[dict], action_set: Optional[ActionSet] = None,
             unit = _DEFAULT_UNITS.get(name, 'cells')
             amount = step.get('amount')
         parts.append(amount_text(name, amount, unit))
-    text = 'I understood: ' + (', '.join(parts) if parts else 'nothing to do') + '.'
+    if grounded:
+        text = 'I will ' + ', '.join(parts) + ' (' + '; '.join(grounded) + ').'
+    else:
+        text = 'I understood: ' + (', '.join(parts) if parts else 'nothing to do') + '.'
     return text + ' Reply yes to execute.' if confirm else text
 
 
@@ -136,6 +146,7 @@ class Translator:
         self.action_set = action_set
         self.settings = settings or TranslatorSettings()
         self.parser = InstructionParser(action_set, self.settings)
+        self.grounder = Grounder(action_set, self.settings.grounding)
         self.llm = llm
         self._owns_llm = False
 
@@ -181,16 +192,21 @@ class Translator:
     def __exit__(self, *exc):
         self.close()
 
-    def describe(self, steps: Sequence[dict], confirm: bool = True) -> str:
+    def describe(self, steps: Sequence[dict], confirm: bool = True,
+                 grounded: Sequence[str] = ()) -> str:
         """:func:`describe` with this translator's action set."""
-        return describe(steps, self.action_set, confirm)
+        return describe(steps, self.action_set, confirm, grounded)
 
-    def translate(self, text: str, previous: Optional[Sequence[dict]] = None) -> Translation:
+    def translate(self, text: str, previous: Optional[Sequence[dict]] = None,
+                  view: Optional[View] = None) -> Translation:
         """
         Translate one instruction; never raises for bad input or a failing model.
 
         :param text: the operator's words.
         :param previous: the last plan carried out, for "do that again" in a new instruction.
+        :param view: what the robot sees (its cost map when it asked), to ground references
+            said without an amount ("drive through it", "go around the tree on the left");
+            None: such references are answered with a question (how far?).
         """
         reason = screen(text, self.settings.max_chars)
         if reason:
@@ -200,6 +216,9 @@ class Translator:
         if context and not text.strip():
             return self._reject('That tells me about the scene, thank you; now tell me what to '
                                 f'do, for example {self.parser.example()!r}.')
+        text, grounded, reason = self._ground(text, previous, view)
+        if reason:
+            return self._reject(reason)
         parse = self.parser.parse(text, previous)
         if parse.hard and parse.error:
             return self._reject(parse.error, parse)
@@ -219,8 +238,9 @@ class Translator:
             if reason:
                 return self._reject(reason, parse)
             return Translation('ok', 'parser', steps, command=parse.command,
-                               message=self.describe(steps, confirm=False),
-                               corrections=parse.corrections, through=parse.through)
+                               message=self.describe(steps, False, grounded),
+                               corrections=parse.corrections, through=parse.through,
+                               grounded=grounded)
         if not parse.unexplained:
             return self._reject(parse.error, parse)
         not_understood = f'I did not understand {_quote_words(parse.unexplained)}'
@@ -228,6 +248,61 @@ class Translator:
             return self._reject(f'{not_understood}. Say which way to go and how far, for '
                                 f"example {self.parser.example()!r}.", parse)
         return self._ask_llm(text, parse, not_understood)
+
+    def _ground(self, text: str, previous, view: Optional[View]):
+        """
+        ``(text, grounded, reason)``: the instruction with every reference said without an
+        amount replaced by the steps worked out from ``view``, in the parser's own words; or
+        the question to ask instead (``reason``).
+        """
+        pieces, refs = find_references(text)
+        if not any(refs):
+            return text, (), None
+        out, notes = [], []
+        for piece, ref in zip(pieces, refs):
+            if ref is None:
+                out.append(piece)
+                continue
+            if view is None and ref.kind != TOWARDS:
+                return text, (), self._how_far(ref)
+            # Grounded from where the steps said before it leave the robot.
+            before = self.parser.parse(''.join(out), previous) if ''.join(out).strip() \
+                else None
+            start = integrate(self.action_set, before.steps) if before is not None \
+                and before.trusted else (0.0, 0.0, 0.0)
+            try:
+                plan = self.grounder.ground(ref, view, start)
+            except GroundingError as exc:
+                return text, (), str(exc)
+            out.append(self._in_words(plan.steps, plan.through))
+            notes.append(plan.summary)
+        return ''.join(out), tuple(notes), None
+
+    def _in_words(self, steps: Sequence[dict], through: bool) -> str:
+        """Grounded steps as the parser reads them ("turn left 35 degrees then ...")."""
+        words = []
+        for step in steps:
+            action = self.action_set[step['action']]
+            amount = f"{step['amount']:g}"
+            if action.unit == 'deg':
+                words.append(f"turn {'left' if action.omega > 0 else 'right'} {amount} "
+                             'degrees')
+            elif through:
+                words.append(f'drive through the obstacle for {amount} m')
+            else:
+                words.append(f'go forward {amount} m')
+        return ' then '.join(words)
+
+    def _how_far(self, ref) -> str:
+        if ref.kind == THROUGH:
+            example = 'drive through it for 2 m'
+        elif ref.side:
+            turn = f'turn {ref.side} 40 degrees'
+            example = f'{turn}, go forward 1.5 m'
+        else:
+            example = 'turn left 40 degrees, go forward 1.5 m'
+        return (f'How far should I go for "{ref.clause}"? I have no view of {ref.name} to '
+                f'work it out from; say the distance, for example "{example}".')
 
     def translate_with_llm(self, text: str) -> Translation:
         """
