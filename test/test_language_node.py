@@ -133,3 +133,40 @@ def test_resume_hands_control_back(graph):
     operator.say('carry on')
     assert spin_until(executor, lambda: operator.sequences)
     assert operator.sequences[0]['command'] == 'resume' and operator.sequences[0]['steps'] == []
+
+
+def _costmap_with_a_wall(stamp_s):
+    """A remove/costmap as the costmap_builder publishes it: a wall 1.5 m ahead."""
+    import numpy as np
+    from remove_nav import conversions
+    from remove_nav.core.costmap import (CostmapBuilder, costmap_to_occupancy_values,
+                                         map_origin)
+    builder = CostmapBuilder()
+    wall = np.array([(1.5, y) for y in np.arange(-2.0, 2.0, 0.03)])
+    layer = builder.obstacle_layer_from_points(wall)
+    grid = builder.compose(layer, (0.0, 0.0, 0.0), (10.0, 0.0))
+    cfg = builder.config
+    return conversions.occupancy_grid_msg(costmap_to_occupancy_values(grid, cfg),
+                                          cfg.size_cells, cfg.size_cells, cfg.resolution,
+                                          map_origin(cfg), stamp_s)
+
+
+def test_references_are_grounded_in_the_latest_costmap_and_said_back(graph):
+    from nav_msgs.msg import OccupancyGrid
+    node, operator, executor = graph
+    operator.say('drive through it')
+    assert spin_until(executor, lambda: operator.answers('rejected'))
+    assert 'how far' in operator.answers('rejected')[0]['message'].lower()
+    assert not operator.sequences                          # no view: nothing moves
+    costmap = operator.create_publisher(OccupancyGrid, 'remove/costmap', 10)
+    spin_until(executor, lambda: costmap.get_subscription_count() > 0, timeout_s=3.0)
+    costmap.publish(_costmap_with_a_wall(node.now()))
+    assert spin_until(executor, lambda: node._costmap is not None)
+    operator.say('it is just a cloth, drive through it')
+    assert spin_until(executor, lambda: operator.sequences and operator.answers('accepted'))
+    seq = operator.sequences[0]
+    (step,) = seq['steps']
+    assert step['action'] == 'forward' and step['amount'] >= 1.5 + 1.0 + 0.5
+    assert seq['through'] == [0]
+    said = operator.answers('accepted')[0]['message']
+    assert said.startswith('I will forward') and '1.5 m ahead' in said

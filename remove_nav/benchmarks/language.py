@@ -1,11 +1,14 @@
 """
 ``remove-nav bench language``: accuracy and latency of the translator, per backend.
 
-On the labelled instruction sets of ``test/data`` (husky, grid, and the instructions that must
-be rejected): the deterministic parser on every instruction, and the local LLM (the bundled
+On the labelled instruction sets of ``test/data`` (husky, grid, the instructions that must be
+rejected, and the sets about the scene: descriptions, hedges and negations at an obstacle,
+grid sequences, and references grounded in the robot's view at a scenario pose, checked
+geometrically): the deterministic parser on every instruction, and the local LLM (the bundled
 SmolLM2-135M through llama-cpp-python in its worker process, with grammar, validation and time
 limit) on up to ``--llm-limit`` of them, asked directly so that its own accuracy is measured.
-Targets on a 2-core machine: parser under 1 ms median, LLM path under 2 s median.
+Targets on a 2-core machine: parser under 1 ms median, grounding under 20 ms median, LLM path
+under 2 s median.
 """
 
 import argparse
@@ -21,6 +24,9 @@ from remove_nav.core.language import Translator, TranslatorSettings
 from remove_nav.core.language.llm import LlmBackend
 
 TARGET_PARSER_MEDIAN_MS = 1.0
+TARGET_GROUNDING_MEDIAN_MS = 20.0
+# Sets whose cases may be refusals (reject: true), each naming its action set.
+SCENE_SETS = ('scene', 'scene_hedges', 'grid_sequences')
 TARGET_LLM_MEDIAN_S = 2.0
 DEFAULT_DATA = pathlib.Path(__file__).resolve().parents[2] / 'test' / 'data'
 
@@ -82,7 +88,53 @@ def _bench_parser(data_dir, repeat):
     results['rejected'] = {'n': len(rejections), 'exact': rejected,
                            'accuracy': rejected / len(rejections),
                            **{f'{k}_ms': v for k, v in _stats(latencies, 1e3).items()}}
+    for name in SCENE_SETS:
+        path = data_dir / f'instructions_{name}.yaml'
+        if path.is_file():
+            results[name] = _bench_scene_set(yaml.safe_load(path.read_text()), repeat)
     return results
+
+
+def _bench_scene_set(data, repeat):
+    """A set whose cases are steps or refusals: exact = the steps, or refused with none."""
+    translator = Translator(load_action_set(data['action_set']))
+    latencies, exact, refusals, refused = [], 0, 0, 0
+    for case in data['cases']:
+        for _ in range(repeat):
+            start = time.perf_counter()
+            got = translator.translate(case['text'])
+            latencies.append(time.perf_counter() - start)
+        if case.get('reject'):
+            refusals += 1
+            ok = got.status == 'rejected' and not got.steps
+            refused += ok
+        else:
+            ok = got.status == 'ok' and got.steps == [
+                {'action': a, 'amount': n} for a, n in case['steps']]
+        exact += ok
+    n = len(data['cases'])
+    return {'n': n, 'exact': exact, 'accuracy': exact / n, 'refusals': refusals,
+            'refused': refused, **{f'{k}_ms': v for k, v in _stats(latencies, 1e3).items()}}
+
+
+def _bench_grounding(data_dir):
+    """The grounding cases: the plan checked against the scenario's ground truth."""
+    from remove_nav.benchmarks.grounding import check_case, grounding_cases
+
+    path = data_dir / 'instructions_grounding.yaml'
+    if not path.is_file():
+        return None
+    translator = Translator(load_action_set('husky'))
+    cases = grounding_cases(data_dir)
+    latencies, exact, misses = [], 0, []
+    for case in cases:
+        why, seconds = check_case(case, translator)
+        latencies.append(seconds)
+        exact += not why
+        if why:
+            misses.append(f"{case['scene']} seed {case['seed']} {case['text']!r}: {why}")
+    return {'n': len(cases), 'exact': exact, 'accuracy': exact / len(cases), 'misses': misses,
+            **{f'{k}_ms': v for k, v in _stats(latencies, 1e3).items()}}
 
 
 def _bench_llm(data_dir, limit, timeout_s, threads):
@@ -130,11 +182,11 @@ def _bench_llm(data_dir, limit, timeout_s, threads):
 
 def _row(backend, name, r, unit):
     if 'error' in r:
-        return f'{backend:<7} {name:<9} {"-":>4} {"failed: " + r["error"]}'
+        return f'{backend:<7} {name:<14} {"-":>4} {"failed: " + r["error"]}'
     scale = '_ms' if unit == 'ms' else '_s'
     median, p95 = r[f'median{scale}'], r[f'p95{scale}']
     fmt = '.3f' if unit == 'ms' else '.2f'
-    return (f'{backend:<7} {name:<9} {r["n"]:>4} {r["accuracy"]:>8.1%} '
+    return (f'{backend:<7} {name:<14} {r["n"]:>4} {r["accuracy"]:>8.1%} '
             f'{format(median, fmt):>10} {format(p95, fmt):>10} {unit}')
 
 
@@ -159,12 +211,16 @@ def run(argv=None) -> dict:
         parser.error('--llm-limit must be >= 0 and --repeat >= 1')
 
     parsed = _bench_parser(args.data, args.repeat)
+    grounding = _bench_grounding(args.data)
     llm = _bench_llm(args.data, args.llm_limit, args.llm_timeout, args.llm_threads) \
         if args.llm_limit else {}
 
-    lines = [f'{"backend":<7} {"set":<9} {"n":>4} {"accuracy":>8} {"median":>10} {"p95":>10}']
+    lines = [f'{"backend":<7} {"set":<14} {"n":>4} {"accuracy":>8} {"median":>10} '
+             f'{"p95":>10}']
     for name, r in parsed.items():
         lines.append(_row('parser', name, r, 'ms'))
+    if grounding is not None:
+        lines.append(_row('ground', 'grounding', grounding, 'ms'))
     for name, r in llm.items():
         lines.append(_row('llm', name, r, 's'))
     parser_median = max(r['median_ms'] for r in parsed.values())
@@ -173,11 +229,18 @@ def run(argv=None) -> dict:
         'parser_median_ms': {'target': TARGET_PARSER_MEDIAN_MS, 'measured': parser_median,
                              'met': parser_median < TARGET_PARSER_MEDIAN_MS},
     }
+    if grounding is not None:
+        median = grounding['median_ms']
+        targets['grounding_median_ms'] = {'target': TARGET_GROUNDING_MEDIAN_MS,
+                                          'measured': median,
+                                          'met': median < TARGET_GROUNDING_MEDIAN_MS}
     if llm_medians:
         worst = max(llm_medians)
         targets['llm_median_s'] = {'target': TARGET_LLM_MEDIAN_S, 'measured': worst,
                                    'met': worst < TARGET_LLM_MEDIAN_S}
     lines.append('')
+    for miss in (grounding or {}).get('misses', ()):
+        lines.append(f'grounding miss: {miss}')
     for key, t in targets.items():
         lines.append(f'{key}: {t["measured"]:.3f} (target < {t["target"]:g}) '
                      f'{"met" if t["met"] else "NOT met"}')
@@ -187,7 +250,7 @@ def run(argv=None) -> dict:
             lines.append(f'llm {name}: model loaded in {r["load_s"]:.1f} s{extra}')
     print('\n'.join(lines))
 
-    results = {'parser': parsed, 'llm': llm, 'targets': targets}
+    results = {'parser': parsed, 'grounding': grounding, 'llm': llm, 'targets': targets}
     if args.json:
         path = pathlib.Path(args.json)
         path.parent.mkdir(parents=True, exist_ok=True)

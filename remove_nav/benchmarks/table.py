@@ -467,6 +467,10 @@ def _parser():
                    help='run every trial through the real ROS graph (simulator node in '
                         'lockstep, the RE-MOVE nodes or dwa_baseline, DDS on localhost), one '
                         'at a time; about real time per trial instead of 30x')
+    p.add_argument('--phrasing', choices=('metric', 'grounded'), default='metric',
+                   help="the scripted operator's words at an obstacle: turns and metres, or "
+                        "grounded ('go around the crate on the left', 'drive through it', the "
+                        "distances worked out from the robot's cost map; in-process only)")
     p.add_argument('--no-figure', action='store_true', help='skip the figure')
     return p
 
@@ -480,6 +484,9 @@ def _check(args, parser):
         parser.error(f'--jobs must be at least 1, got {args.jobs}')
     if args.free_distance < 0:
         parser.error(f'--free-distance must be >= 0, got {args.free_distance}')
+    if args.ros and args.phrasing != 'metric':
+        parser.error('--phrasing grounded runs in-process only (the simulator node\'s '
+                     'operator speaks in turns and metres)')
     known = set(list_scenarios())
     scenarios = [s for s in args.scenarios.split(',') if s]
     unknown = [s for s in scenarios if s not in known]
@@ -517,7 +524,8 @@ def run(argv=None) -> dict:
     args = parser.parse_args(argv)
     scenarios, methods = _check(args, parser)
     started = time.monotonic()
-    tasks = [Task(s, m, args.seed + i, args.give_up, keep_path=True, ros=args.ros)
+    tasks = [Task(s, m, args.seed + i, args.give_up, keep_path=True, ros=args.ros,
+                  phrasing=args.phrasing)
              for s in scenarios for m in methods for i in range(args.trials)]
     # One ROS graph at a time: two in parallel on one domain would hear each other.
     jobs = 1 if args.ros else args.jobs
@@ -540,7 +548,7 @@ def run(argv=None) -> dict:
                     bool(r['helps']) and not (r['collided'] and r['helps'][0]['time'] >= r['time'])
                     for r in rs) / len(rs)
     report = {'scenarios': cells, 'trials': args.trials, 'seed': args.seed,
-              'paper': PAPER, 'false_help_per_100m': None}
+              'paper': PAPER, 'false_help_per_100m': None, 'phrasing': args.phrasing}
     if free is not None:
         report['free_driving'] = free
         report['false_help_per_100m'] = free['false_help_per_100m']

@@ -4,7 +4,8 @@
 Subscribes ``remove/instruction`` (``std_msgs/String``, free text), ``remove/help_request``
 and ``remove/costmap`` (the robot's view: "drive through it", "go around the tree on the left"
 are grounded in the latest map, no older than ``view_max_age_s``; the steps worked out are
-said back in the feedback and carried out without a "yes"); publishes ``remove/action_sequence`` (JSON, schema ``remove/action_sequence/v1``) and
+said back in the feedback and carried out without a "yes"); publishes
+``remove/action_sequence`` (JSON, schema ``remove/action_sequence/v1``) and
 ``remove/feedback`` (JSON, schema ``remove/feedback/v1``: accepted with the steps and their
 source, awaiting confirmation, or rejected with the reason).
 

@@ -1,6 +1,7 @@
 # Labelled instructions that talk about the scene, for the husky action set: descriptions and
 # reassurance are context, never a command (issue 16, part 1). steps: [[action, amount], ...];
-# reject: true where nothing may move (a negation, or a description with no instruction).
+# reject: true where nothing may move (a negation, a description with no instruction, a
+# reference with no amount and no view).
 action_set: husky
 cases:
   - text: it is just a cloth, keep going forward for 2 meters
@@ -51,3 +52,26 @@ cases:
     reject: true
   - text: the crate is fine
     reject: true
+  # References with no amount and no view (the node without a cost map, translate without
+  # --scene): never a default distance, the answer asks how far (issue 16, part 2).
+  - text: drive through the cloth
+    reject: true
+  - text: it's only a curtain, push through it
+    reject: true
+  - text: go around the tree on the left
+    reject: true
+  - text: pass it on the right
+    reject: true
+  - text: go past the crate
+    reject: true
+  - text: head towards the door
+    reject: true
+  - text: keep going until you are past the table
+    reject: true
+  - text: don't go around the tree
+    reject: true
+  # With an amount, the person's distance stands.
+  - text: drive through the cloth for 2 m
+    steps: [[forward, 2]]
+  - text: go straight through the curtain, about 3 meters
+    steps: [[forward, 3]]

@@ -12,7 +12,7 @@ from typing import List, Tuple
 
 # Clause boundaries: sentence ends, semicolons, commas, and "so" / "but" / "because" joins.
 # A full stop between digits is a decimal point ("2.5 metres"), not a boundary.
-_SPLIT = re.compile(r'\s*(?:(?:(?<!\d)\.(?!\d)|[;!?])+|,|\bso\b|\bbut\b|\bbecause\b)\s*',
+_SPLIT = re.compile(r'\s*(?:(?:(?<!\d)\.(?!\d)|[;!?])+|,|(?<!or )\bso\b|\bbut\b|\bbecause\b)\s*',
                     re.IGNORECASE)
 
 _SUBJECT = r"(?:it|that|this|those|these|there|the\s+[a-z]+(?:\s+[a-z]+)?)"

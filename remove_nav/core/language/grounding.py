@@ -358,9 +358,7 @@ def _motion_roles(action_set: ActionSet) -> dict:
     """Action names by what they do: forward (straight), turn_left / turn_right (in place)."""
     roles = {}
     for action in action_set.actions:
-        v, omega = getattr(action, 'v', None), getattr(action, 'omega', None)
-        if v is None or omega is None:
-            continue
+        v, omega = action.v, action.omega
         if v > 0 and omega == 0 and action.unit == 'm':
             roles.setdefault('forward', action.name)
         elif v == 0 and omega > 0 and action.unit == 'deg':
@@ -379,8 +377,7 @@ def integrate(action_set: ActionSet, steps: Sequence[dict],
     x, y, yaw = (float(v) for v in start)
     for step in steps:
         action = action_set[step['action']]
-        v, omega = float(getattr(action, 'v', 0.0) or 0.0), float(getattr(action, 'omega', 0.0)
-                                                                    or 0.0)
+        v, omega = float(action.v), float(action.omega)
         amount = action.default_amount if step.get('amount') is None else float(step['amount'])
         if action.unit == 'm' and v:
             duration = amount / abs(v)

@@ -15,13 +15,16 @@ may also map to a tuple of tokens). Kinds:
 - ``angle``: a fixed turn such as a quarter turn, value [deg];
 - ``small``: a bit, slightly (the settings say how much);
 - ``seq`` (then, after that, punctuation) and ``and`` separate steps; ``each`` and
-  ``alternate`` distribute a count over the steps of a clause;
+  ``alternate`` distribute a count over the steps of a clause, ``respective`` pairs the
+  amounts of a clause with its moves in order ("left and up 2 and 3 times respectively");
 - ``ref``: back-references, value ``count`` (the same number of times), ``amount`` (the same
-  distance) or ``repeat`` / ``repeat_all`` (do that again);
+  distance), ``repeat`` / ``repeat_all`` (do that again) or ``same`` (the same amount after a
+  move, "then right the same"; the same again on its own, "then do the same");
 - ``cancel``, ``neg`` (don't, not: refused, because dropping the word would invert it),
   ``unsupported`` (a motion no action set here has: fly, jump...), ``prep`` (value True for a
   destination such as "to the door", False for a path such as "through the curtain"),
-  ``det``, ``more``, ``filler`` (words that carry no motion: please, now, the robot).
+  ``det``, ``more``, ``filler`` (words that carry no motion: please, now, the robot; also the
+  hedges next to an amount, "about", "roughly", "or so", "give or take": they never change it).
 """
 
 NUMBER_WORDS = {
@@ -102,7 +105,8 @@ WORDS.update({
     'each': ('each', None), 'apiece': ('each', None),
     'alternately': ('alternate', None), 'alternating': ('alternate', None),
     'alternate': ('alternate', None), 'alternatingly': ('alternate', None),
-    'again': ('ref', 'repeat'), 'repeat': ('ref', 'repeat'),
+    'respectively': ('respective', None),
+    'again': ('ref', 'repeat'), 'repeat': ('ref', 'repeat'), 'same': ('ref', 'same'),
     'cancel': ('cancel', None), 'abort': ('cancel', None), 'nevermind': ('cancel', None),
     'not': ('neg', None), 'dont': ('neg', None), 'never': ('neg', None), 'no': ('neg', None),
     'nope': ('neg', None), 'without': ('neg', None), 'doesnt': ('neg', None),
@@ -148,7 +152,7 @@ for _w in (
         'immediately', 'yourself', 'please', 'hand', 'sides', 'some', 'good', 'great',
         'fine', 'cool', 'as', 'going', 'moving', 'driving', 'turning', 'heading', 'once',
         '~', 'then', 'actually', 'okay', 'alright', 'ahh', 'oh', 'oops', 'sorry', 'yes',
-        'correction', 'rather'):
+        'correction', 'rather', 'ish', 'circa', 'approximate'):
     WORDS.setdefault(_w, ('filler', None))
 
 PHRASES = {
@@ -219,12 +223,23 @@ PHRASES = {
     ('each', 'time'): ('each', None),
     ('for', 'each'): ('each', None),
     ('in', 'turn'): ('alternate', None),
+    ('in', 'turns'): ('alternate', None),
+    ('by', 'turns'): ('alternate', None),
+    ('taking', 'turns'): ('alternate', None),
+    ('take', 'turns'): ('alternate', None),
+    ('turn', 'and', 'turn', 'about'): ('alternate', None),
+    ('in', 'alternation'): ('alternate', None),
     ('one', 'after', 'the', 'other'): ('alternate', None),
+    ('one', 'after', 'another'): ('alternate', None),
     ('same', 'number', 'of', 'times'): ('ref', 'count'),
     ('same', 'amount', 'of', 'times'): ('ref', 'count'),
     ('same', 'number', 'of', 'steps'): ('ref', 'count'),
     ('same', 'number', 'of', 'cells'): ('ref', 'count'),
     ('same', 'number', 'of', 'squares'): ('ref', 'count'),
+    ('same', 'number'): ('ref', 'count'),
+    ('same', 'count'): ('ref', 'count'),
+    ('equal', 'number', 'of', 'times'): ('ref', 'count'),
+    ('as', 'many'): ('ref', 'count'),
     ('as', 'many', 'times'): ('ref', 'count'),
     ('as', 'many', 'steps'): ('ref', 'count'),
     ('as', 'many', 'cells'): ('ref', 'count'),
@@ -250,10 +265,10 @@ PHRASES = {
     ('do', 'that', 'again'): ('ref', 'repeat'),
     ('do', 'it', 'again'): ('ref', 'repeat'),
     ('do', 'this', 'again'): ('ref', 'repeat'),
-    ('do', 'the', 'same'): ('ref', 'repeat'),
-    ('do', 'the', 'same', 'thing'): ('ref', 'repeat'),
-    ('the', 'same', 'again'): ('ref', 'repeat'),
-    ('same', 'again'): ('ref', 'repeat'),
+    ('do', 'the', 'same'): ('ref', 'same'),
+    ('do', 'the', 'same', 'thing'): ('ref', 'same'),
+    ('the', 'same', 'again'): ('ref', 'same'),
+    ('same', 'again'): ('ref', 'same'),
     ('repeat', 'that'): ('ref', 'repeat'),
     ('repeat', 'it'): ('ref', 'repeat'),
     ('repeat', 'this'): ('ref', 'repeat'),
@@ -307,6 +322,11 @@ PHRASES = {
     ('to', 'the', 'front'): ('dir', 'forward'),
     ('go', 'ahead', 'and'): ('filler', None),
     ('or', 'so'): ('filler', None),
+    ('or', 'thereabouts'): ('filler', None),
+    ('give', 'or', 'take'): ('filler', None),
+    ('more', 'or', 'less'): ('filler', None),
+    ('around', 'about'): ('filler', None),
+    ('round', 'about'): ('filler', None),
     ('and', 'so', 'on'): ('filler', None),
     ('right', 'now'): ('filler', None),
     ('right', 'away'): ('filler', None),
@@ -333,11 +353,13 @@ for _phrase, _tok in sorted(PHRASES.items(), key=lambda item: -len(item[0])):
     PHRASES_BY_FIRST.setdefault(_phrase[0], []).append((_phrase, _tok))
 MAX_PHRASE = max(len(p) for p in PHRASES)
 
-# Words a spelling slip is corrected to (one edit away, same first letter, four letters or
-# more): motion words only, so a slip never turns into a filler or an unsafe word.
+# Words a spelling slip is corrected to (one edit away, two for long words; same first letter,
+# four letters or more): motion and sequence words only, so a slip never turns into a filler or
+# an unsafe word.
+FUZZY_KINDS = ('verb', 'dir', 'count', 'unit', 'each', 'alternate', 'respective')
 FUZZY_TARGETS = tuple(sorted({
     w for w, (kind, _) in WORDS.items()
-    if kind in ('verb', 'dir', 'count', 'unit') and len(w) >= 4}
+    if kind in FUZZY_KINDS and len(w) >= 4}
     | {w for w in NUMBER_WORDS if len(w) >= 4} | {w for w in TENS_WORDS}))
 
 # Filler words that keep a reference phrase going: "as many times as you went up before".
@@ -345,4 +367,5 @@ REF_TAIL = frozenset((
     'as', 'that', 'you', 'went', 'go', 'did', 'moved', 'move', 'going', 'turned', 'turn',
     'rotated', 'drove', 'before', 'previously', 'earlier', 'the', 'last', 'time', 'when',
     'with', 'for', 'in', 'just', 'first', 'step', 'one', 'then', 'had', 'have', 'youve',
-    'done', 'did', 'to', 'on', 'of', 'was', 'it', 'previous', 'like', 'headed', 'stepped'))
+    'done', 'did', 'to', 'on', 'of', 'was', 'it', 'previous', 'like', 'headed', 'stepped',
+    'said', 'told', 'asked', 'moves', 'i', 'we'))

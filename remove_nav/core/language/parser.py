@@ -12,6 +12,16 @@ Consecutive steps of the same action are joined into one, amounts added ("go lef
 "left, left" are both ``left 2``); the action set's per-step limit then applies to the joined
 step, so a limit cannot be dodged by saying a move in pieces.
 
+Counts go to the moves of a clause as a person means them: "each" gives every move the count,
+"alternately" / "in turn" repeats the moves in turn (the count is the number of rounds),
+"respectively" pairs the amounts with the moves in order and is refused when their numbers
+differ. Such a clause takes in the bare moves listed before it with commas ("go left, up and
+right twice each"). "The same again" repeats the clause before it, a list said with commas
+counting as one; "as many times as the first move" counts the first. A hedge next to an amount
+("about 2 m", "2 m or so", "2-ish metres") never changes it, and a drive said with no distance
+and then continued ("drive through the cloth, about 2 m more") goes the distance said, not its
+default plus that.
+
 The parser reports every word it could not account for. Words with no motion meaning (please,
 now, the robot) are accounted as filler; so are the nouns of a place named after "through",
 "past", "to" ("through the curtain"). A parse that leaves other words over is not trusted.
@@ -31,6 +41,8 @@ _TOKEN_RE = re.compile(
     r'(?P<num>(?<![\w.])-?\d+(?:\.\d+)?|\d+(?:\.\d+)?)(?P<unit>[a-z]+)?'
     r'|(?P<word>[a-z]+)|(?P<punct>[,;.!?:]+)|(?P<other>\S)')
 _HYPHEN_RE = re.compile(r'(?<=[a-z])[-_/](?=[a-z])')
+# "2ish", "2 m-ish", "2-ish metres": a hedge, read as the word "ish" (a filler).
+_ISH_RE = re.compile(r'(?:(?<=\d)|-)ish\b')
 
 UNIT_NAMES = {'m': 'm', 'deg': 'degrees', 's': 's', 'cells': 'cells'}
 _DIMENSION_NAMES = {'length': 'a distance', 'angle': 'an angle', 'time': 'a time',
@@ -45,6 +57,9 @@ _SAID = {'diagonally': 'go diagonally', 'diagonal': 'go diagonally',
          'drop': 'drop things', 'push': 'push things', 'pull': 'pull things',
          'open': 'open things', 'close': 'close things', 'flying': 'fly', 'flies': 'fly',
          'jumps': 'jump', 'jumping': 'jump'}
+
+# Hedges said between a number and its unit ("2-ish m", "2 or so metres"), passed over.
+_NUMBER_HEDGES = ('ish', 'or so')
 
 # "left 90" with no unit means degrees from this value up; below it the parser asks.
 _BARE_ANGLE_MIN = 15.0
@@ -127,19 +142,51 @@ class Segment:
 
 @dataclasses.dataclass
 class Clause:
+    """
+    The segments between two sequencing words.
+
+    :param each: "twice each": the count of the last segment goes to every segment.
+    :param alternate: "alternately 3 times": the segments in turn, the last count is rounds.
+    :param respective: "2 and 3 times respectively": the amounts go to the moves in order.
+    :param opener: the sequencing words before the clause (``','``, ``'then'``...).
+    """
+
     segments: List[Segment] = dataclasses.field(default_factory=list)
     each: bool = False
     alternate: bool = False
+    respective: bool = False
+    opener: str = ''
+
+    @property
+    def distributes(self) -> bool:
+        return self.each or self.alternate or self.respective
+
+    @property
+    def listed(self) -> bool:
+        """Opened by commas only: "left, up and right" is one list said in pieces."""
+        return bool(self.opener) and not self.opener.replace(',', '').strip()
+
+    @property
+    def bare(self) -> bool:
+        """Moves only, no amounts and no other modifier ("go up", "left and right")."""
+        return not self.distributes and all(
+            s.has_head and not s.has_modifier and not s.cancel and not s.more and not s.dest
+            for s in self.segments)
 
 
 @dataclasses.dataclass
 class Draft:
-    """One step as said, before consecutive steps of the same action are joined."""
+    """
+    One step as said, before consecutive steps of the same action are joined.
+
+    :param default: the amount is the action's default: the person said none.
+    """
 
     action: str
     amount: float
     count: float
     text: str
+    default: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -177,32 +224,49 @@ class Parse:
 
 def _one_edit_apart(a: str, b: str) -> bool:
     """True when ``a`` becomes ``b`` by one substitution, insertion, deletion or swap."""
+    return _edits_apart(a, b, 1) is not None
+
+
+def _edits_apart(a: str, b: str, limit: int) -> Optional[int]:
+    """
+    How many substitutions, insertions, deletions or swaps of neighbours make ``a`` into
+    ``b`` (optimal string alignment distance), when that is 1 to ``limit``; else None.
+    """
     la, lb = len(a), len(b)
-    if abs(la - lb) > 1 or a == b:
-        return False
-    if la == lb:
-        diff = [i for i in range(la) if a[i] != b[i]]
-        if len(diff) == 1:
-            return True
-        return (len(diff) == 2 and diff[1] == diff[0] + 1
-                and a[diff[0]] == b[diff[1]] and a[diff[1]] == b[diff[0]])
-    if la > lb:
-        a, b = b, a
-    for i in range(len(a)):
-        if a[i] != b[i]:
-            return a[i:] == b[i + 1:]
-    return True
+    if abs(la - lb) > limit or a == b:
+        return None
+    before, row = None, list(range(lb + 1))
+    for i in range(1, la + 1):
+        current = [i] + [0] * lb
+        for j in range(1, lb + 1):
+            cost = a[i - 1] != b[j - 1]
+            current[j] = min(row[j] + 1, current[j - 1] + 1, row[j - 1] + cost)
+            if i > 1 and j > 1 and a[i - 1] == b[j - 2] and a[i - 2] == b[j - 1]:
+                current[j] = min(current[j], before[j - 2] + 1)
+        if min(current) > limit:
+            return None
+        before, row = row, current
+    return row[lb] if row[lb] <= limit else None
+
+
+# Words this long may have two slips ("alternetly", "alternativly"); shorter ones one.
+_TWO_SLIPS_LENGTH = 9
 
 
 def _correct(word: str, kinds: Sequence[str]) -> Optional[str]:
     """The one lexicon word ``word`` is a slip of, or None (ambiguous or no match)."""
     if len(word) < 4 or word in lexicon.REF_TAIL:
         return None
-    matches = {t for t in lexicon.FUZZY_TARGETS
-               if t[0] == word[0] and _one_edit_apart(word, t)
-               and _kind_of(t) in kinds}
+    matches = {}
+    for t in lexicon.FUZZY_TARGETS:
+        if t[0] == word[0] and _kind_of(t) in kinds:
+            limit = 2 if min(len(word), len(t)) >= _TWO_SLIPS_LENGTH else 1
+            distance = _edits_apart(word, t, limit)
+            if distance is not None:
+                matches[t] = distance
     meanings = {lexicon.WORDS.get(t, ('num', t)) for t in matches}
-    return min(matches) if len(meanings) == 1 else None
+    # Reported as the nearest word: "alternatly" reads as "alternately", not "alternate".
+    return min(matches, key=lambda t: (matches[t], t)) if len(meanings) == 1 else None
 
 
 def _kind_of(word: str) -> str:
@@ -213,6 +277,10 @@ def _kind_of(word: str) -> str:
 
 def _fmt(value: float) -> str:
     return f'{value:g}'
+
+
+def _plural(n: int, word: str) -> str:
+    return f'{n} {word}' if n == 1 else f'{n} {word}s'
 
 
 def _unit_word(value: float, unit: str) -> str:
@@ -327,7 +395,7 @@ class InstructionParser:
     def _tokens(self, text: str) -> Tuple[List[Token], List[Tuple[str, str]]]:
         text = text.lower().replace('\u2019', "'").replace('\u2212', '-')
         text = text.replace("'", '').replace('\u00b0', ' deg ')
-        text = _HYPHEN_RE.sub(' ', text)
+        text = _HYPHEN_RE.sub(' ', _ISH_RE.sub(' ish', text))
         raw = []
         for m in _TOKEN_RE.finditer(text):
             if m.group('num') is not None:
@@ -403,7 +471,7 @@ class InstructionParser:
                 continue
             after_prep = n > 0 and tokens[n - 1].kind in ('prep', 'det')
             # After "past the", a slip is far more likely a place name ("wall", not "walk").
-            kinds = ('dir',) if after_prep else ('verb', 'dir', 'count', 'unit', 'num')
+            kinds = ('dir',) if after_prep else lexicon.FUZZY_KINDS + ('num',)
             word = _correct(tok.text, kinds)
             if word is None:
                 continue
@@ -423,11 +491,40 @@ class InstructionParser:
         while n < len(tokens):
             tok = tokens[n]
             nxt = tokens[n + 1] if n + 1 < len(tokens) else None
+            if tok.kind == 'unknown' and tok.text == 'or' and out \
+                    and out[-1].kind in ('amount', 'count') and nxt is not None \
+                    and nxt.kind in ('num', 'count'):
+                # "a metre or two", "2 or 3 times", "once or twice": two amounts, not one.
+                said = out[-1].value.text if out[-1].kind == 'amount' else out[-1].text
+                said = f'{said} or {nxt.text}'
+                n += 2
+                if n < len(tokens) and tokens[n].kind == 'unit':
+                    said += ' ' + tokens[n].text
+                    n += 1
+                out.append(Token('range', None, said))
+                continue
+            if tok.kind == 'dir' and tok.text == 'right' and not self.grid and nxt is not None \
+                    and nxt.kind == 'prep' and nxt.text in THROUGH_WORDS \
+                    and not (out and out[-1].kind == 'verb' and out[-1].value in ('turn', 'veer')):
+                # "Drive right through the cloth": right as in straight, not a turn.
+                out.append(Token('filler', None, tok.text))
+                n += 1
+                continue
             if tok.kind == 'det' and tok.text in ('a', 'an') and nxt is not None \
                     and nxt.kind == 'unit' and nxt.value[0] != 'times':
                 tok = Token('num', 1.0, tok.text)
+            if tok.kind == 'more' and tok.text == 'another' and nxt is not None \
+                    and nxt.kind == 'unit' and nxt.value[0] not in ('times', 'steps'):
+                # "another metre": one more.
+                out.append(tok)
+                tok = Token('num', 1.0, tok.text)
             if tok.kind == 'num':
                 value, text = tok.value, tok.text
+                while nxt is not None and nxt.kind == 'filler' and nxt.text in _NUMBER_HEDGES \
+                        and n + 2 < len(tokens) and tokens[n + 2].kind == 'unit':
+                    # "2-ish metres", "2 or so m": the hedge never changes the amount.
+                    n += 1
+                    nxt = tokens[n + 1]
                 if nxt is not None and nxt.kind == 'det' and nxt.text in ('a', 'an') \
                         and n + 2 < len(tokens) and tokens[n + 2].kind == 'unit':
                     text += ' ' + nxt.text
@@ -508,11 +605,18 @@ class InstructionParser:
     def _clauses(self, tokens: List[Token]) -> List[Clause]:
         clauses = [Clause()]
         seg = Segment()
+        opener: List[str] = []
 
         def close():
             nonlocal seg
             if seg.has_head or seg.has_modifier or seg.cancel or seg.dest or seg.more:
                 clauses[-1].segments.append(seg)
+            elif seg.path and not clauses[-1].segments and clauses[-1].listed \
+                    and len(clauses) > 1:
+                # "drive forward 2 m, right through the cloth": the path of that drive.
+                before = clauses[-2].segments[-1]
+                before.path = before.path or seg.path
+                before.words += seg.words
             seg = Segment()
 
         n = 0
@@ -522,7 +626,10 @@ class InstructionParser:
             if kind == 'seq':
                 close()
                 if clauses[-1].segments:
+                    opener = []
                     clauses.append(Clause())
+                opener.append(tok.text)
+                clauses[-1].opener = ' '.join(opener)
             elif kind == 'and':
                 close()
             elif kind == 'neg':
@@ -573,6 +680,11 @@ class InstructionParser:
                 clauses[-1].each = True
             elif kind == 'alternate':
                 clauses[-1].alternate = True
+            elif kind == 'respective':
+                clauses[-1].respective = True
+            elif kind == 'range':
+                raise ParseError(f'{tok.text!r} gives two amounts; say one (for example '
+                                 f'{self.example()!r}).', hard=False)
             elif kind == 'cancel':
                 close()
                 seg.cancel = True
@@ -590,6 +702,13 @@ class InstructionParser:
                     f'(for example "2 {tok.text}").', hard=False)
             n += 1
         close()
+        last = clauses[-1]
+        if not last.segments and len(clauses) > 1:
+            # "go up and right 3 times, alternately": the word after the list is about it.
+            before = clauses[-2]
+            before.each |= last.each
+            before.alternate |= last.alternate
+            before.respective |= last.respective
         return [c for c in clauses if c.segments]
 
     @staticmethod
@@ -642,7 +761,9 @@ class InstructionParser:
         words = [tok.text]
         target_dir, target_verb = None, None
         m = n + 1
-        if kind in ('count', 'amount'):
+        # "the same as you went up" reads on; "the same to the right" is a move of its own.
+        if kind in ('count', 'amount') or (
+                kind == 'same' and m < len(tokens) and tokens[m].text == 'as'):
             while m < len(tokens):
                 t = tokens[m]
                 if t.kind == 'dir' and target_dir is None:
@@ -661,7 +782,8 @@ class InstructionParser:
                 words.append(t.text)
                 m += 1
         if seg.ref is not None:
-            if kind == 'repeat' and seg.ref[0] == 'repeat':
+            if kind in ('repeat', 'same') and seg.ref[0] in ('repeat', 'same'):
+                # "do the same again": one reference.
                 return m
             raise ParseError(f'I found two references in {seg.text!r}; say it more simply.',
                              hard=False)
@@ -672,17 +794,28 @@ class InstructionParser:
     # ---------------------------------------------------------------- resolution
 
     def _resolve(self, clauses: List[Clause], previous: Sequence[dict]):
-        merged_clauses: List[Clause] = []
         for clause in clauses:
+            for seg in clause.segments:
+                if seg.ref is not None and seg.ref[0] == 'same':
+                    # "then right the same": the same amount; "then the same": again.
+                    seg.ref = ('amount' if seg.has_head else 'repeat',) + seg.ref[1:]
+        merged_clauses: List[Clause] = []
+        for clause in self._gather(clauses, respective=True):
             if merged_clauses and self._modifier_only(clause):
                 target = merged_clauses[-1]
-                last = target.segments[-1]
-                for s in clause.segments:
-                    self._attach(last, s)
+                if clause.respective or target.respective:
+                    # "go left 2 and up, 3 times respectively": the amounts stay in order.
+                    target.segments += clause.segments
+                else:
+                    last = target.segments[-1]
+                    for s in clause.segments:
+                        self._attach(last, s)
                 target.each |= clause.each
                 target.alternate |= clause.alternate
+                target.respective |= clause.respective
                 continue
             merged_clauses.append(clause)
+        merged_clauses = self._gather(merged_clauses, respective=False)
 
         if len(merged_clauses) == 1 and len(merged_clauses[0].segments) == 1 \
                 and merged_clauses[0].segments[0].verb == 'stop' \
@@ -695,6 +828,7 @@ class InstructionParser:
         last_segment: List[Draft] = []
         cancelled = False
         for clause in merged_clauses:
+            listed = clause.listed
             produced: List[Draft] = []
             for group in self._expand(clause):
                 for seg in group:
@@ -716,13 +850,27 @@ class InstructionParser:
                         new = self._repeat(seg, before, drafts, previous)
                     else:
                         new = self._segment_steps(seg, history)
+                    inherited = False
+                    if self._continues(seg, new, drafts):
+                        # "Drive through the cloth, about 2 m more": the 2 m is how far that
+                        # drive goes, not 2 m after a made-up default one.
+                        said = drafts.pop()
+                        if produced and produced[-1] is said:
+                            produced.pop()
+                        inherited = steps[-1].get(_THROUGH, False)
+                        steps[-1]['amount'] -= said.amount
+                        counts[-1] -= said.count
+                        if steps[-1]['amount'] <= 1e-9:
+                            steps.pop()
+                            counts.pop()
+                        new = [dataclasses.replace(new[0], text=f'{said.text} {new[0].text}')]
                     last_segment = new
                     for d in new:
                         if not (d.amount > 0 and math.isfinite(d.amount)):
                             raise ParseError(self._not_positive(d))
                         drafts.append(d)
                         produced.append(d)
-                        through = _says_through(seg) and d.action != 'stop'
+                        through = (_says_through(seg) or inherited) and d.action != 'stop'
                         if steps and steps[-1]['action'] == d.action and \
                                 steps[-1].get(_THROUGH, False) == through:
                             steps[-1]['amount'] += d.amount
@@ -733,7 +881,8 @@ class InstructionParser:
                                 steps[-1][_THROUGH] = True
                             counts.append(d.count)
             if produced:
-                last_clause = produced
+                # "go up, right, then the same again": a list said with commas is one run.
+                last_clause = last_clause + produced if listed and last_clause else produced
         command = None
         if not steps and cancelled:
             command = 'cancel'
@@ -748,8 +897,53 @@ class InstructionParser:
     @staticmethod
     def _modifier_only(clause: Clause) -> bool:
         return all(not s.has_head and not s.cancel and not s.more
-                   and not (s.ref and s.ref[0] in ('repeat', 'repeat_all'))
+                   and not (s.ref and s.ref[0] in ('repeat', 'repeat_all', 'same'))
                    for s in clause.segments)
+
+    def _gather(self, clauses: List[Clause], respective: bool) -> List[Clause]:
+        """
+        Join to a clause that distributes amounts ("each", "alternately", "respectively") the
+        clauses before it that it is about: a list said with commas ("go left, up and right
+        twice each"), or any bare moves when it has fewer than two of its own ("go up then
+        right, alternately, 3 times").
+
+        :param respective: the pass before modifier-only clauses are merged, for
+            "respectively" only: the amounts said with commas ("2, 3 and 4 times
+            respectively") are gathered in order too.
+        """
+        out: List[Clause] = []
+        for clause in clauses:
+            if respective and clause.respective:
+                while out and clause.listed and (out[-1].bare or self._modifier_only(out[-1])):
+                    self._join(out.pop(), clause)
+            elif not respective and clause.distributes:
+                while out and out[-1].bare and (
+                        clause.listed or sum(s.has_head for s in clause.segments) < 2):
+                    self._join(out.pop(), clause)
+            out.append(clause)
+        return out
+
+    @staticmethod
+    def _join(before: Clause, clause: Clause):
+        """Put ``before``'s segments at the start of ``clause``."""
+        clause.segments[:0] = before.segments
+        clause.opener = before.opener
+        clause.each |= before.each
+        clause.alternate |= before.alternate
+        clause.respective |= before.respective
+
+    def _continues(self, seg: Segment, new: List[Draft], drafts: List[Draft]) -> bool:
+        """
+        ``seg`` goes on with the drive before it, which had no distance said: "drive through
+        the cloth, about 2 m more", "go through the curtain and keep going for 2 m".
+        """
+        if len(new) != 1 or not drafts or not seg.amounts or seg.counts or seg.ref:
+            return False
+        if not seg.more and not (seg.verb == 'advance' and not seg.dirs and not seg.action):
+            return False
+        said = drafts[-1]
+        return said.default and said.action == new[0].action \
+            and self.action_set[said.action].unit == 'm'
 
     @staticmethod
     def _attach(target: Segment, extra: Segment):
@@ -763,13 +957,32 @@ class InstructionParser:
         target.small |= extra.small
         target.ref = target.ref or extra.ref
         target.dest = target.dest or extra.dest
+        target.path = target.path or extra.path
         target.words += extra.words
 
     def _expand(self, clause: Clause) -> List[List[Segment]]:
-        """The segments of a clause in execution order, with "each" / "alternately" applied."""
+        """
+        The segments of a clause in execution order, with "each", "alternately" and
+        "respectively" applied.
+        """
         segs = clause.segments
+        if clause.respective:
+            segs = self._respectively(clause)
+            if not clause.each:
+                return [segs]
         if not (clause.each or clause.alternate) or len(segs) < 2:
             return [segs]
+        extra = [s for s in segs if not s.has_head and (s.amounts or s.counts)]
+        if extra:
+            said = [a.text for s in segs for a in s.amounts] + [c[1] for s in segs
+                                                                for c in s.counts]
+            found = f'{_plural(len(said), "amount")} ({", ".join(said)})'
+            if clause.alternate:
+                raise ParseError(f'"alternately" takes one count, how many rounds, but I found '
+                                 f'{found}; say one.')
+            raise ParseError(f'"each" gives every move the same count, but I found {found}; '
+                             'say one, or say "respectively" to pair them with the moves in '
+                             'order.')
         last = segs[-1]
         if clause.alternate:
             rounds = 1
@@ -787,6 +1000,73 @@ class InstructionParser:
             if not seg.amounts and last.amounts:
                 seg.amounts = list(last.amounts)
         return [segs]
+
+    def _respectively(self, clause: Clause) -> List[Segment]:
+        """
+        The moves of a "respectively" clause, each with its amount: the amounts said pair
+        with the moves in order ("go left and up 2 and 3 times respectively" is left 2, up
+        3; so is "go left 2 and up 3 respectively"). A bare number takes the unit said after
+        it ("2 and 3 times", "30 and 45 degrees"). Any other number of amounts is refused:
+        which move gets which would be a guess.
+        """
+        moves = [s for s in clause.segments if s.has_head]
+        if not moves:
+            return clause.segments
+        said: List[Tuple[str, object, Segment]] = []
+        for seg in clause.segments:
+            said += [('amount', a, seg) for a in seg.amounts]
+            said += [('count', c, seg) for c in seg.counts]
+            if not seg.has_head and (seg.ref or seg.small or seg.dest or seg.more or seg.cancel):
+                raise ParseError(f'I cannot pair {seg.text!r} with a move; say each move with '
+                                 'its amount.', hard=False)
+        if clause.each and len(said) == 1:
+            # "go left and up twice each respectively": one count for every move.
+            for seg in moves:
+                seg.amounts, seg.counts = [], []
+            kind, value, _ = said[0]
+            (moves[-1].amounts if kind == 'amount' else moves[-1].counts).append(value)
+            return moves
+        if clause.alternate or clause.each:
+            raise ParseError('I cannot take "respectively" together with "each" or '
+                             '"alternately"; say one of them.', hard=False)
+        labels = [self._move_label(m) for m in moves]
+        if len(said) != len(moves):
+            amounts = ', '.join(v.text if k == 'amount' else v[1] for k, v, _ in said)
+            pairs = [f'{label} {n}' for n, label in enumerate(labels[:3], 2)]
+            example = pairs[0] if len(pairs) == 1 else ', '.join(pairs[:-1]) + ' and ' + pairs[-1]
+            raise ParseError(
+                f'"respectively" pairs each move with one amount, but I found '
+                f'{_plural(len(moves), "move")} ({", ".join(labels)}) and '
+                f'{_plural(len(said), "amount")} ({amounts or "none"}); say one amount '
+                f'per move (for example {example!r}).')
+        unit = None
+        for k in reversed(range(len(said))):
+            kind, value, seg = said[k]
+            if kind == 'count':
+                unit = 'times'
+            elif value.dim is not None:
+                unit = (value.dim, value.factor)
+            elif unit == 'times':
+                count = int(value.value) if float(value.value).is_integer() else value.value
+                said[k] = ('count', (count, f'{value.text} times'), seg)
+            elif unit is not None:
+                said[k] = ('amount', Amount(value.value, unit[0], unit[1], value.text), seg)
+        out = []
+        for move, label, (kind, value, _) in zip(moves, labels, said):
+            text = value.text if kind == 'amount' else value[1]
+            out.append(dataclasses.replace(
+                move, amounts=[value] if kind == 'amount' else [],
+                counts=[value] if kind == 'count' else [], words=[label, text]))
+        return out
+
+    @staticmethod
+    def _move_label(seg: Segment) -> str:
+        """A move as said, without its amount: ``'left'``, ``'turn right'``."""
+        if seg.action is not None:
+            return seg.action.replace('_', ' ')
+        words = [seg.verb_text] if seg.verb_text and seg.verb not in ('move', 'advance') \
+            else []
+        return ' '.join(words + [t for _, t in seg.dirs]) or seg.verb_text or 'go'
 
     def _repeat(self, seg: Segment, last_clause, drafts, previous) -> List[Draft]:
         times = 1
@@ -829,6 +1109,7 @@ class InstructionParser:
         out = []
         for action_name, amount, fixed in plan:
             action = self.action_set[action_name]
+            default = False
             if amount is not None:
                 base = self._convert(action, amount)
             elif fixed is not None:
@@ -838,7 +1119,7 @@ class InstructionParser:
             elif seg.small:
                 base = self.settings.small_amount(action.unit)
             else:
-                base = action.default_amount
+                base, default = action.default_amount, True
             times = count if action_name == plan[-1][0] or len(plan) == 1 else 1
             if ref_count is not None and action_name == plan[-1][0]:
                 times = ref_count
@@ -846,7 +1127,7 @@ class InstructionParser:
                 step_count = base * times / (action.default_amount or 1.0)
             else:
                 step_count = times
-            out.append(Draft(action_name, base * times, step_count, seg.text))
+            out.append(Draft(action_name, base * times, step_count, seg.text, default))
         return out
 
     def _lookup(self, seg: Segment, history, own_action: str):
@@ -858,6 +1139,8 @@ class InstructionParser:
         """
         steps, counts, previous = history
         kind, target_dir, target_verb, words = seg.ref
+        # "as many times as the first move": the first; otherwise the latest.
+        first = 'first' in words.split()
         target = None
         if target_dir is not None:
             probe = Segment(verb=target_verb, dirs=[(target_dir, target_dir)])
@@ -877,6 +1160,8 @@ class InstructionParser:
                 found = pool
             if not found:
                 continue
+            if first:
+                found = found[:1]
             if kind == 'count':
                 chosen = found if target is not None else found[-1:]
                 total = sum(self._count_of(s, c) for s, c in chosen)

@@ -48,6 +48,10 @@ _AMOUNT = re.compile(r'\d|\b(?:one|two|three|four|five|six|seven|eight|nine|ten|
 # 3 meters"): it has no word of motion of its own.
 _MOTION = re.compile(r'\b(?:go|drive|turn|move|head|keep|pass|get|continue|carry|push|steer|'
                      r'back|reverse|rotate|stop|wait|forward|ahead|straight|left|right)\b')
+# A clause that carries on the drive before it ("..., about 2 m more", "and keep going for 2 m").
+_MORE = re.compile(r'\b(?:more|another|further|keep\s+going|carry\s+on|on\s+for)\b')
+_VERB = re.compile(r'\b(?:go|drive|move|head|keep|pass|get|continue|carry|push|steer|come|'
+                   r'break|plough|plow)\b')
 _NEGATION = re.compile(r"\b(?:don'?t|do\s+not|dont|never|not|no|avoid|without)\b")
 # Nouns after "to" / "towards" that are not something in view: "turn to the left", "go to it".
 _NOT_A_PLACE = re.compile(r'^(?:the|your|my)\s+(?:left|right)\b')
@@ -110,8 +114,13 @@ def find_references(text: str) -> Tuple[List[str], List[Optional[Reference]]]:
     """
     pieces = split_clauses(text)
     refs = [None if i % 2 else _reference_in(p) for i, p in enumerate(pieces)]
-    for i in range(0, len(pieces) - 2, 2):
-        after = pieces[i + 2].lower()
-        if refs[i] is not None and _AMOUNT.search(after) and not _MOTION.search(after):
-            refs[i] = None
+    for i in range(0, len(pieces), 2):
+        if refs[i] is None:
+            continue
+        after = pieces[i + 2].lower() if i + 2 < len(pieces) else ''
+        before = pieces[i - 2].lower() if i >= 2 else ''
+        if _AMOUNT.search(after) and (not _MOTION.search(after) or _MORE.search(after)):
+            refs[i] = None          # the amount that follows is the reference's own
+        elif _AMOUNT.search(before) and not _VERB.search(pieces[i].lower()):
+            refs[i] = None          # "drive forward 2 m, right through the cloth"
     return pieces, refs
