@@ -381,6 +381,8 @@ def test_translation_is_frozen(translators):
     ('go forward 1 m then go through the curtain 2 m', (1,)),
     ('go past the crate 2 m', ()),
     ('go forward 2 m', ()),
+    ('drive through it for 2 m', (0,)),          # "it": what is there, as "the cloth"
+    ('go 2 m past it', ()),
 ])
 def test_the_steps_that_drive_through_something_are_marked(text, through):
     got = Translator(load_action_set('husky')).translate(text)

@@ -40,6 +40,8 @@ cases:
     steps: [[turn_left, 45], [forward, 2]]
   - text: it's okay, turn right 10 degrees, then go forward 2 m
     steps: [[turn_right, 10], [forward, 2]]
+  - text: rotate 17 degrees to the left, then it's just a table cloth, drive through it for 3 m
+    steps: [[turn_left, 17], [forward, 3]]
   - text: the shelf is fine, back up 1 m
     steps: [[backward, 1]]
   - text: don't go forward

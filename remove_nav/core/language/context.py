@@ -51,7 +51,12 @@ def split_context(text: str) -> Tuple[str, List[str]]:
     return ', '.join(kept), context
 
 
+_CONNECTOR = re.compile(r'^(?:and\s+then|then|and|also)\s+', re.IGNORECASE)
+
+
 def _is_context(clause: str) -> bool:
+    # "Turn left, then it's just a cloth, drive through it": the joining word is not content.
+    clause = _CONNECTOR.sub('', clause)
     if _MOTION.search(clause):
         return False
     return bool(_DESCRIPTION.match(clause) or _REASSURANCE.match(clause))

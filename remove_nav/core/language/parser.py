@@ -79,6 +79,7 @@ class ParseError(Exception):
         self.hard = hard
 
 
+_PRONOUNS = ('it', 'that', 'this', 'them', 'there')
 THROUGH_WORDS = ('through', 'thru')
 """Path words that say the drive goes through what is there (not past or under it)."""
 _THROUGH = '_through'
@@ -592,6 +593,12 @@ class InstructionParser:
                     words = ' '.join(t.text for t in tokens[n:m])
                     out.append(Token('place', tok.value, words))
                     n = m
+                    continue
+                if tok.value is False and n + 1 < len(tokens) \
+                        and tokens[n + 1].text in _PRONOUNS:
+                    # "Drive through it": a path through what is there, as "through the cloth".
+                    out.append(Token('place', False, f'{tok.text} {tokens[n + 1].text}'))
+                    n += 2
                     continue
                 out.append(Token('filler', None, tok.text))
                 n += 1
