@@ -1,6 +1,9 @@
 """Thin rclpy nodes: message -> conversions -> core -> conversions -> publish."""
 
+import atexit
+import os
 import signal
+import sys
 
 from remove_nav.core.settings import ConfigError
 
@@ -99,7 +102,8 @@ def run_node(factory, name, args=None, startup_errors=()):
     rclpy's own signal handler would shut the context down first; instead SIGINT and SIGTERM
     set a flag the spin loop checks every 0.1 s, and a second signal during clean-up is
     ignored. A node that cannot start because of its configuration (a bad parameter, a
-    missing model) logs why and exits with status 2, instead of a traceback.
+    missing model) logs why and exits with status 2, instead of a traceback. After a clean
+    stop the process exits with status 0 at once, without Python's slow teardown.
 
     :param factory: builds the node (called after ``rclpy.init``).
     :param name: the node's name, for the start-up error.
@@ -133,3 +137,10 @@ def run_node(factory, name, args=None, startup_errors=()):
         node.destroy_node()
         executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
+    # Everything is cleaned up; Python's own teardown after this (torch, the DDS library's
+    # threads) took 0.1 to 1.7 s more here, past the 2 s a stopping robot stack is given: run
+    # the exit handlers (rclpy's logging) and leave.
+    atexit._run_exitfuncs()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
