@@ -108,7 +108,7 @@ class _Thing:
 
     near: float          # near face (the grown cells' edge plus the inflation radius)
     far: float           # far side, with the shadow the LiDAR cannot see behind it
-    left: float          # leftmost grown cell edge (+y)
+    left: float          # leftmost grown cell edge (+y), hidden part included
     right: float         # rightmost grown cell edge (-y)
     cut_left: bool       # the group reaches the view's edge on that side
     cut_right: bool
@@ -178,8 +178,8 @@ class Grounder:
     def _points(self, view: View, start) -> np.ndarray:
         """
         Obstacle cells in the frame of ``start``, and the part behind them the LiDAR cannot
-        see (each cell pushed back along the view's heading, up to ``hidden_depth``: the depth
-        of what faces the robot): ``(x, y, group, at the view's side edge, seen)`` rows.
+        see (each cell ahead pushed back along the view's heading, up to ``hidden_depth``: the
+        depth of what faces the robot): ``(x, y, group, at the view's side edge, seen)`` rows.
         """
         layer = (np.asarray(view.obstacle) > 0).astype(np.uint8)
         count, labels = cv2.connectedComponents(layer, connectivity=8)
@@ -195,10 +195,13 @@ class Grounder:
         c, s = math.cos(syaw), math.sin(syaw)
         blocks = []
         for shift in shifts:
-            qx, qy = px + shift, py
+            # Only what lies ahead has a hidden far side facing away from the robot.
+            keep = slice(None) if shift == 0.0 else px > 0.0
+            qx, qy = px[keep] + shift, py[keep]
             blocks.append(np.stack([c * (qx - sx) + s * (qy - sy),
-                                    -s * (qx - sx) + c * (qy - sy), group, at_edge,
-                                    np.full(px.shape, float(shift == 0.0))], axis=1))
+                                    -s * (qx - sx) + c * (qy - sy), group[keep],
+                                    at_edge[keep], np.full(qx.shape, float(shift == 0.0))],
+                                   axis=1))
         return np.concatenate(blocks) if blocks else np.zeros((0, 5))
 
     def _thing_ahead(self, view: View, points: np.ndarray, corridor: bool) -> Optional[_Thing]:
@@ -223,8 +226,9 @@ class Grounder:
         far = max(near, float(x[in_way].max()) + half_cell - inflation)
         gy = y[mine & seen]
         at_edge = points[mine & seen, 3] > 0
-        return _Thing(near=near, far=far, left=float(gy.max()) + half_cell,
-                      right=float(gy.min()) - half_cell,
+        # Sideways, what is hidden counts too: seen from a turned pose it sticks out.
+        return _Thing(near=near, far=far, left=float(y[mine].max()) + half_cell,
+                      right=float(y[mine].min()) - half_cell,
                       cut_left=bool((at_edge & (gy > 0)).any()),
                       cut_right=bool((at_edge & (gy < 0)).any()), group=int(nearest))
 
