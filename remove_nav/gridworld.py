@@ -27,7 +27,7 @@ from typing import Dict, List
 import numpy as np
 
 SPACES = ('global', 'goal_conditioned', 'partial_global')
-MODELS = ('random_forest', 'cnn_mc_dropout')
+MODELS = ('random_forest', 'cnn_mc_dropout', 'cnn_ensemble')
 NEAR = 2                     # "an unseen obstacle within 2 cells" (Chebyshev: in the 5 x 5 view)
 SIZE = 10                    # inner side L: a 14 x 14 map, 7 px per cell in 100 x 100 images
 WINDOW = 5                   # L'
@@ -52,6 +52,9 @@ class StudySettings:
     max_depth: int = 50
     epochs: int = 10
     mc_samples: int = 20
+    members: int = 5
+    prior_scale: float = 30.0
+    density_scale: float = 1.0
     cnn_width: int = 8
     dropout: float = 0.3
     target_rate: float = 5e-3
@@ -128,6 +131,14 @@ def build_parser():
     parser.add_argument('--epochs', type=_positive, default=d.epochs, help='CNN training epochs')
     parser.add_argument('--mc-samples', type=_positive, default=d.mc_samples,
                         help='MC-dropout masks, the CNN ensemble members')
+    parser.add_argument('--members', type=_positive, default=d.members,
+                        help='CNNs of the cnn_ensemble (randomized prior functions)')
+    parser.add_argument('--prior-scale', type=float, default=d.prior_scale,
+                        help="beta: weight of each cnn_ensemble member's fixed random prior")
+    parser.add_argument('--density-scale', type=float, default=d.density_scale,
+                        help='cnn_ensemble: the priors act as far as the local view is unlike '
+                             'every demonstration view (distance / this, up to 1); 0: always, '
+                             'and the members learn to cancel them')
     parser.add_argument('--cnn-width', type=_positive, default=d.cnn_width,
                         help='channels of the first convolution')
     parser.add_argument('--target-rate', type=_rate, default=d.target_rate,
@@ -149,6 +160,7 @@ def main(argv=None) -> int:
         cnn_train_episodes=args.cnn_train_episodes,
         calibration_episodes=args.calibration_episodes, trees=args.trees,
         max_depth=args.max_depth, epochs=args.epochs, mc_samples=args.mc_samples,
+        members=args.members, prior_scale=args.prior_scale, density_scale=args.density_scale,
         cnn_width=args.cnn_width, target_rate=args.target_rate, max_steps=args.max_steps,
         spaces=args.spaces, models=args.models)
     os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
@@ -258,7 +270,7 @@ def train(space, model, demos, subset, settings: StudySettings):
     """Behaviour cloning of one policy on the expert's obstacle-free demonstrations."""
     from remove_nav.core import grid_policies as gp
     from remove_sim.gridworld_observations import Observer
-    visual = model == 'cnn_mc_dropout'
+    visual = model.startswith('cnn')
     observer = Observer(space, visual=visual, window=WINDOW)
     index = np.arange(len(demos)) if subset is None else subset
     observations = observer.batch([demos.maps[i] for i in index],
@@ -268,12 +280,20 @@ def train(space, model, demos, subset, settings: StudySettings):
         config = gp.ForestConfig(trees=settings.trees, max_depth=settings.max_depth,
                                  seed=settings.seed)
         return gp.RandomForestPolicy(config).fit(observations, actions), observer
+    branches = 'goal_conditioned' if space == 'goal_conditioned' else 'global'
+    local_px = observations['local'].shape[-1]
+    if model == 'cnn_ensemble':
+        config = gp.CnnEnsembleConfig(members=settings.members,
+                                      prior_scale=settings.prior_scale,
+                                      density_scale=settings.density_scale,
+                                      width=settings.cnn_width, epochs=settings.epochs,
+                                      seed=settings.seed)
+        policy = gp.CnnEnsemblePolicy(branches, config, goal_scale=SIZE, local_px=local_px)
+        return policy.fit(observations, actions), observer
     config = gp.CnnConfig(width=settings.cnn_width, dropout=settings.dropout,
                           mc_samples=settings.mc_samples, epochs=settings.epochs,
                           seed=settings.seed)
-    branches = 'goal_conditioned' if space == 'goal_conditioned' else 'global'
-    policy = gp.McDropoutPolicy(branches, config, goal_scale=SIZE,
-                                local_px=observations['local'].shape[-1])
+    policy = gp.McDropoutPolicy(branches, config, goal_scale=SIZE, local_px=local_px)
     return policy.fit(observations, actions), observer
 
 

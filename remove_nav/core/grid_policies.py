@@ -334,3 +334,179 @@ class McDropoutPolicy:
 
     def act(self, observations: Dict[str, np.ndarray]) -> Decision:
         return decide(self.member_probs(observations))
+
+
+@dataclasses.dataclass(frozen=True)
+class CnnEnsembleConfig(Settings):
+    """Settings of an ensemble of CNNs with randomized prior functions."""
+
+    members: int = setting(5, 'CNNs in the ensemble, each on its own bootstrap resample.',
+                           low=2, high=100)
+    prior_scale: float = setting(
+        3.0, 'beta: each member outputs trained(x) + beta * prior(x), the prior a fixed random '
+             'CNN of the same shape (Osband et al. 2018).', low=0.0, high=100.0)
+    width: int = setting(8, 'Channels of the first convolution (later ones have twice).',
+                         low=1, high=256)
+    hidden: int = setting(64, 'Units of the dense layer of the head.', low=2, high=4096)
+    epochs: int = setting(10, 'Passes over each member\'s resample.', low=1, high=10_000)
+    batch_size: int = setting(64, 'Demonstrations per gradient step.', low=1, high=100_000)
+    learning_rate: float = setting(2e-3, 'Adam step size.', low=1e-6, high=1.0)
+    seed: int = setting(0, 'Seed of the weights, the priors, the resamples and the batches.',
+                        low=0, high=2**32 - 1)
+    density_scale: float = setting(
+        0.0, 'Gate the priors by how unlike the demonstrations the local view is: the distance '
+             'of its cell-averaged darkness to the nearest demonstration view, over this, '
+             'clipped to 1 (0: no gate, the priors always act).', low=0.0, high=100.0)
+
+
+def view_features(local: np.ndarray, cell_px: int = 7) -> np.ndarray:
+    """The local images averaged over each cell: ``(N, (px / cell_px) ** 2)`` darkness."""
+    x = 1.0 - np.asarray(local, dtype=np.float32).reshape(len(local), -1) / 255.0
+    side = int(round(np.sqrt(x.shape[1])))
+    cells = side // cell_px
+    x = x.reshape(len(local), cells, cell_px, cells, cell_px)
+    return x.mean(axis=(2, 4)).reshape(len(local), -1)
+
+
+def _chunks(observations: Dict[str, np.ndarray], size: int):
+    n = len(next(iter(observations.values())))
+    for start in range(0, n, size):
+        yield {key: v[start:start + size] for key, v in observations.items()}
+
+
+class CnnEnsemblePolicy:
+    """
+    The visual grid world's CNNs as an ensemble with randomized prior functions: this
+    project's method beside the paper's MC-dropout (:class:`McDropoutPolicy`), the one that
+    made the Husky policy's uncertainty reliable.
+
+    Member k outputs ``f_k(x) + beta * p_k(x)``: ``f_k`` trained by behaviour cloning on a
+    bootstrap resample, ``p_k`` a fixed, randomly initialised network of the same shape that
+    is never trained. On the demonstrations every ``f_k`` learns to cancel its own prior; on
+    an image unlike any it was trained on (an obstacle in the local view) the priors differ
+    and nothing cancels them, so the members disagree. MC-dropout masks of one network that
+    ignores its image cannot disagree about it.
+
+    :param branches: ``goal_conditioned`` or ``global`` (as :class:`GridCnn`).
+    :param config: :class:`CnnEnsembleConfig`.
+    :param goal_scale: divides the goal vector [cells].
+    :param local_px: side of the local image [px].
+    """
+
+    def __init__(self, branches: str, config: Optional[CnnEnsembleConfig] = None,
+                 goal_scale: float = 10.0, local_px: int = 35):
+        self.config = config or CnnEnsembleConfig()
+        cfg = self.config
+        net_config = CnnConfig(width=cfg.width, hidden=cfg.hidden, dropout=0.0, seed=cfg.seed)
+        self.trained, self.priors = [], []
+        with torch.random.fork_rng():
+            torch.manual_seed(cfg.seed)
+            for _ in range(cfg.members):
+                self.trained.append(GridCnn(branches, net_config, goal_scale, local_px))
+                prior = GridCnn(branches, net_config, goal_scale, local_px)
+                prior.requires_grad_(False)
+                prior.eval()
+                self.priors.append(prior)
+        # Each prior's logits are standardised over the demonstrations (fit): a random
+        # network's raw outputs are ~0.1, nothing next to trained logits.
+        self._prior_stats = [(torch.zeros(N_ACTIONS), torch.ones(N_ACTIONS))] * cfg.members
+        self._bounds = [None] * cfg.members
+        self._views = None               # the demonstrations' view features, for the gate
+        self.losses = []
+
+    def novelty(self, batch) -> np.ndarray:
+        """The gate in [0, 1]: 0 for a view like a demonstration's, 1 for one unlike all."""
+        n = len(batch['local'])
+        if not self.config.density_scale or self._views is None:
+            return np.ones(n, dtype=np.float32)
+        f = torch.as_tensor(view_features(batch['local']))
+        distance = torch.cdist(f, self._views).min(dim=1).values.numpy()
+        return np.clip(distance / self.config.density_scale, 0.0, 1.0).astype(np.float32)
+
+    def _prior(self, k: int, batch) -> torch.Tensor:
+        prior = self.priors[k]
+        with torch.no_grad():
+            mean, std = self._prior_stats[k]
+            return (prior(batch, prior.ones(len(batch['local']))) - mean) / std
+
+    def _trained(self, k: int, batch) -> torch.Tensor:
+        net = self.trained[k]
+        features = net._branches(batch, net.ones(len(batch['local'])))
+        if self._bounds[k] is not None:
+            # As the Husky's members: the trained part sees its features clipped to the range
+            # of the demonstrations, so beyond them it cannot extrapolate its way to agreeing.
+            low, high = self._bounds[k]
+            features = torch.maximum(torch.minimum(features, high), low)
+        return net.fc2(torch.relu(net.fc1(features)))
+
+    def _logits(self, k: int, batch, gate=None) -> torch.Tensor:
+        prior = self._prior(k, batch)
+        if gate is not None:
+            prior = prior * torch.as_tensor(gate[:len(prior)])[:, None]
+        return self._trained(k, batch) + self.config.prior_scale * prior
+
+    def fit(self, observations: Dict[str, np.ndarray], actions: np.ndarray,
+            progress=None) -> 'CnnEnsemblePolicy':
+        """
+        Behaviour cloning of each member on its own bootstrap resample (cross-entropy, Adam).
+
+        :param progress: called with no argument after each member's epoch, or None.
+        """
+        n = len(next(iter(observations.values())))
+        labels = torch.as_tensor(_check_labels(actions, n))
+        cfg = self.config
+        generator = torch.Generator().manual_seed(cfg.seed)
+        loss_fn = nn.CrossEntropyLoss()
+        probe = {key: v[:min(n, 4096)] for key, v in observations.items()}
+        self._views = torch.as_tensor(np.unique(view_features(observations['local']), axis=0))
+        for k, prior in enumerate(self.priors):
+            with torch.no_grad():
+                raw = prior(probe, prior.ones(len(probe['local'])))
+            self._prior_stats[k] = (raw.mean(0), raw.std(0).clamp_min(1e-6))
+        for k, net in enumerate(self.trained):
+            no_prior = np.zeros(min(n, cfg.batch_size), np.float32) if cfg.density_scale \
+                else None
+            resample = torch.randint(n, (n,), generator=generator).numpy()
+            optimiser = torch.optim.Adam(net.parameters(), lr=cfg.learning_rate)
+            net.train()
+            losses = []
+            for _ in range(cfg.epochs):
+                order = resample[torch.randperm(n, generator=generator).numpy()]
+                total = 0.0
+                for start in range(0, n, cfg.batch_size):
+                    index = order[start:start + cfg.batch_size]
+                    batch = {key: v[index] for key, v in observations.items()}
+                    # With the gate, the demonstrations' views are all familiar (gate 0): the
+                    # members learn without their priors, which act only on what is new.
+                    loss = loss_fn(self._logits(k, batch, no_prior), labels[index])
+                    optimiser.zero_grad()
+                    loss.backward()
+                    optimiser.step()
+                    total += float(loss.detach()) * len(index)
+                losses.append(total / n)
+                if progress is not None:
+                    progress()
+            net.eval()
+            self.losses.append(losses)
+            with torch.no_grad():
+                features = torch.cat([net._branches(b, net.ones(len(b['local'])))
+                                      for b in _chunks(observations, 1024)])
+            self._bounds[k] = (features.min(0).values, features.max(0).values)
+        return self
+
+    def member_probs(self, observations: Dict[str, np.ndarray], chunk: int = 256) -> np.ndarray:
+        """Each member's action distribution: ``(N, K, A)`` float64."""
+        n = len(next(iter(observations.values())))
+        out = np.empty((n, self.config.members, N_ACTIONS))
+        with torch.inference_mode():
+            for start in range(0, n, chunk):
+                batch = {key: v[start:start + chunk] for key, v in observations.items()}
+                gate = self.novelty(batch) if self.config.density_scale else None
+                for k in range(self.config.members):
+                    logits = self._logits(k, batch, gate).double()
+                    out[start:start + len(batch['local']), k] = torch.softmax(logits,
+                                                                              dim=1).numpy()
+        return out
+
+    def act(self, observations: Dict[str, np.ndarray]) -> Decision:
+        return decide(self.member_probs(observations))
