@@ -53,6 +53,7 @@ class StudySettings:
     epochs: int = 10
     mc_samples: int = 20
     members: int = 5
+    ensemble_epochs: int = 4
     prior_scale: float = 30.0
     density_scale: float = 1.0
     cnn_width: int = 8
@@ -133,6 +134,8 @@ def build_parser():
                         help='MC-dropout masks, the CNN ensemble members')
     parser.add_argument('--members', type=_positive, default=d.members,
                         help='CNNs of the cnn_ensemble (randomized prior functions)')
+    parser.add_argument('--ensemble-epochs', type=_positive, default=d.ensemble_epochs,
+                        help='training epochs of each cnn_ensemble member')
     parser.add_argument('--prior-scale', type=float, default=d.prior_scale,
                         help="beta: weight of each cnn_ensemble member's fixed random prior")
     parser.add_argument('--density-scale', type=float, default=d.density_scale,
@@ -144,6 +147,9 @@ def build_parser():
     parser.add_argument('--target-rate', type=_rate, default=d.target_rate,
                         help='false help requests per step allowed in calibration (upper 90 %% '
                              'bound)')
+    parser.add_argument('--threads', type=_positive, default=min(2, os.cpu_count() or 1),
+                        help='CPU threads for the CNNs (default: up to 2; results depend on it '
+                             'in the last digits, as floating-point sums do)')
     parser.add_argument('--max-steps', type=_positive, default=d.max_steps,
                         help='ticks before an episode counts as failed')
     return parser
@@ -160,12 +166,13 @@ def main(argv=None) -> int:
         cnn_train_episodes=args.cnn_train_episodes,
         calibration_episodes=args.calibration_episodes, trees=args.trees,
         max_depth=args.max_depth, epochs=args.epochs, mc_samples=args.mc_samples,
-        members=args.members, prior_scale=args.prior_scale, density_scale=args.density_scale,
+        members=args.members, ensemble_epochs=args.ensemble_epochs,
+        prior_scale=args.prior_scale, density_scale=args.density_scale,
         cnn_width=args.cnn_width, target_rate=args.target_rate, max_steps=args.max_steps,
         spaces=args.spaces, models=args.models)
     os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
     import torch
-    torch.set_num_threads(1)
+    torch.set_num_threads(args.threads)
     from remove_nav.core.settings import ConfigError
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -286,7 +293,8 @@ def train(space, model, demos, subset, settings: StudySettings):
         config = gp.CnnEnsembleConfig(members=settings.members,
                                       prior_scale=settings.prior_scale,
                                       density_scale=settings.density_scale,
-                                      width=settings.cnn_width, epochs=settings.epochs,
+                                      width=settings.cnn_width,
+                                      epochs=settings.ensemble_epochs,
                                       seed=settings.seed)
         policy = gp.CnnEnsemblePolicy(branches, config, goal_scale=SIZE, local_px=local_px)
         return policy.fit(observations, actions), observer

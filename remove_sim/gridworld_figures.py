@@ -53,9 +53,11 @@ def _pick(study, space, prefer=('random_forest', 'cnn_mc_dropout')):
     return None
 
 
-def draw_trajectories(study, path, maps=3):
-    """Draw the goal-conditioned policy's trajectories with and without feedback."""
-    trained = _pick(study, 'goal_conditioned') or next(iter(study.trained.values()))
+def draw_trajectories(study, path, maps=3, model=None):
+    """Draw the goal-conditioned policy's trajectories with and without feedback (``model``:
+    that model's, else the forest's)."""
+    trained = (study.trained.get(('goal_conditioned', model)) if model else None) \
+        or _pick(study, 'goal_conditioned') or next(iter(study.trained.values()))
     n = min(maps, len(study.evaluation_maps))
     plt = _pyplot()
     fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 4.6), squeeze=False)
@@ -165,7 +167,8 @@ def draw_uncertainty_maps(study, path, map_index=0):
 
 def draw_visual(study, path, map_index=0):
     """The visual world, and the CNNs' uncertainty with and without the obstacle in view."""
-    cnns = [study.trained[k] for k in study.trained if k[1] == 'cnn_mc_dropout']
+    cnns = [study.trained[k] for k in study.trained
+            if k[1].startswith('cnn') and k[0] in ('goal_conditioned', 'global')]
     grid_map = study.evaluation_maps[map_index]
     cells, _ = shortest_path(grid_map)
     cells = cells[:-1]
@@ -199,14 +202,16 @@ def draw_visual(study, path, map_index=0):
         ax.set_yticks([])
     ax = fig.add_subplot(grid[:, 3])
     _shade_near(ax, np.array([distance[c] for c in cells]))
-    for trained, color in zip(cnns, ('tab:blue', 'tab:red', 'tab:green')):
+    colors = ('tab:blue', 'tab:red', 'tab:green', 'tab:purple', 'tab:orange', 'tab:brown')
+    for trained, color in zip(cnns, colors):
         observer, policy = trained.observer, trained.policy
         with_obstacle = policy.act(observer.batch([grid_map] * len(cells), cells)).epistemic
         without = policy.act(observer.batch([clear] * len(cells), cells)).epistemic
-        ax.plot(with_obstacle, '.-', color=color, label=f'{trained.space}: obstacle in the world')
-        ax.plot(without, ':', color=color, label=f'{trained.space}: obstacle removed')
+        name = f'{trained.space} {trained.model}'
+        ax.plot(with_obstacle, '.-', color=color, label=f'{name}: obstacle in the world')
+        ax.plot(without, ':', color=color, label=f'{name}: obstacle removed')
     ax.set_xlabel(f'step along the path (grey: obstacle within {_NEAR} cells)')
-    ax.set_ylabel('MC-dropout epistemic [nats]')
+    ax.set_ylabel('epistemic [nats]')
     ax.legend(fontsize=7)
     ax.set_title('CNN policies, with and without the obstacle', fontsize=9)
     fig.tight_layout()
@@ -221,8 +226,11 @@ def draw_all(study, out) -> list:
     figures = [('gridworld_trajectories.png', draw_trajectories),
                ('gridworld_uncertainty.png', draw_uncertainty),
                ('gridworld_uncertainty_maps.png', draw_uncertainty_maps)]
-    if any(k[1] == 'cnn_mc_dropout' for k in study.trained):
+    if any(k[1].startswith('cnn') for k in study.trained):
         figures.append(('gridworld_visual.png', draw_visual))
+    if ('goal_conditioned', 'cnn_ensemble') in study.trained:
+        figures.append(('gridworld_trajectories_visual.png',
+                        lambda st, p: draw_trajectories(st, p, model='cnn_ensemble')))
     for name, draw in figures:
         draw(study, out / name)
         written.append(out / name)

@@ -9,8 +9,8 @@ from remove_nav import cli
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.changepoint import ChangepointConfig
 from remove_nav.core.changepoint_calibration import baseline_from, calibrate
-from remove_nav.core.grid_policies import CnnConfig, ForestConfig, McDropoutPolicy, \
-    RandomForestPolicy
+from remove_nav.core.grid_policies import CnnConfig, CnnEnsembleConfig, CnnEnsemblePolicy, \
+    ForestConfig, McDropoutPolicy, RandomForestPolicy
 from remove_nav.core.language import Translator
 from remove_nav.core.uncertainty import auroc
 from remove_nav.gridworld import GRID_CHANGEPOINT
@@ -126,6 +126,30 @@ def test_the_cnn_members_are_fixed_dropout_masks():
         np.testing.assert_allclose(one[0], probs[3], atol=1e-6)
 
 
+def test_the_cnn_ensemble_disagrees_on_a_view_unlike_the_demonstrations(demos):
+    observer = Observer('goal_conditioned', visual=True)
+    index = np.flatnonzero(demos.episodes < 150)
+    obs = observer.batch([demos.maps[i] for i in index], [demos.cells[i] for i in index])
+    config = CnnEnsembleConfig(members=4, epochs=2, width=4, density_scale=1.0)
+    policy = CnnEnsemblePolicy('goal_conditioned', config, goal_scale=L).fit(
+        obs, demos.actions[index])
+    assert len(policy.losses) == 4 and all(m[1] < m[0] for m in policy.losses)
+    # The demonstrations' own views: the gate is shut, the members are the trained networks.
+    familiar = {k: v[:200] for k, v in obs.items()}
+    assert not policy.novelty(familiar).any()
+    grid_map = gw.obstacle_map(L, np.random.default_rng(5))
+    distance = grid_map.obstacle_distance()
+    near = [c for c in grid_map.free_cells() if distance[c] == 1 and c != grid_map.goal]
+    far = [c for c in grid_map.free_cells() if distance[c] > 3 and c != grid_map.goal]
+    near_e = policy.act(observer.batch([grid_map] * len(near), near)).epistemic
+    far_e = policy.act(observer.batch([grid_map] * len(far), far)).epistemic
+    assert np.median(near_e) > 0.3 and np.median(near_e) > 3 * np.median(far_e), (near_e, far_e)
+    # Without the gate the priors act everywhere and the members learn to cancel them.
+    ungated = CnnEnsemblePolicy('goal_conditioned', CnnEnsembleConfig(
+        members=2, epochs=1, width=4, density_scale=0.0), goal_scale=L)
+    assert ungated.novelty(familiar).all()
+
+
 def test_bad_training_data_is_refused_with_a_reason():
     with pytest.raises(ValueError, match='one action per observation'):
         RandomForestPolicy(ForestConfig(trees=2)).fit(np.zeros((3, 5)), [0, 1])
@@ -147,7 +171,7 @@ def test_the_command_writes_the_results_table_and_figures(tmp_path, capsys):
     results = json.loads(path.read_text())['results']
     assert set(results) == {'global', 'goal_conditioned', 'partial_global'}
     for space, models in results.items():
-        assert set(models) == {'random_forest', 'cnn_mc_dropout'}
+        assert set(models) == {'random_forest', 'cnn_mc_dropout', 'cnn_ensemble'}
         for m in models.values():
             for key in ('auroc', 'success_with_feedback', 'success_without_feedback'):
                 assert 0.0 <= m[key] <= 1.0, (space, key)
@@ -157,7 +181,7 @@ def test_the_command_writes_the_results_table_and_figures(tmp_path, capsys):
     for name in ('trajectories', 'uncertainty', 'uncertainty_maps', 'visual'):
         assert (out / f'gridworld_{name}.png').stat().st_size > 10_000, name
     rows = [r for r in (out / 'table.md').read_text().splitlines() if r.startswith('|')]
-    assert len(rows) == 2 + 6
+    assert len(rows) == 2 + 9
     assert '| goal_conditioned | random_forest' in capsys.readouterr().out
 
 

@@ -368,6 +368,27 @@ def view_features(local: np.ndarray, cell_px: int = 7) -> np.ndarray:
     return x.mean(axis=(2, 4)).reshape(len(local), -1)
 
 
+class _LocalPrior(nn.Module):
+    """
+    A fixed random function of the local image alone (random filters, pooled, a random
+    projection to the logits): the gated members' own opinion where the view is new. Cheap
+    beside a prior of the trained network's shape, whose global branch doubled the cost.
+    """
+
+    def __init__(self, local_px: int, channels: int = 16):
+        super().__init__()
+        self.conv = nn.Conv2d(1, channels, 5, stride=2)
+        size = ((local_px - 5) // 2 + 1) ** 2 * channels
+        self.out = nn.Linear(size, N_ACTIONS)
+
+    def ones(self, n: int):
+        return None
+
+    def forward(self, obs, masks=None):
+        x = nn.functional.leaky_relu(self.conv(_image(obs['local'])), 0.01)
+        return self.out(x.flatten(1))
+
+
 def _chunks(observations: Dict[str, np.ndarray], size: int):
     n = len(next(iter(observations.values())))
     for start in range(0, n, size):
@@ -403,7 +424,8 @@ class CnnEnsemblePolicy:
             torch.manual_seed(cfg.seed)
             for _ in range(cfg.members):
                 self.trained.append(GridCnn(branches, net_config, goal_scale, local_px))
-                prior = GridCnn(branches, net_config, goal_scale, local_px)
+                prior = _LocalPrior(local_px) if cfg.density_scale else \
+                    GridCnn(branches, net_config, goal_scale, local_px)
                 prior.requires_grad_(False)
                 prior.eval()
                 self.priors.append(prior)
@@ -420,7 +442,8 @@ class CnnEnsemblePolicy:
         if not self.config.density_scale or self._views is None:
             return np.ones(n, dtype=np.float32)
         f = torch.as_tensor(view_features(batch['local']))
-        distance = torch.cdist(f, self._views).min(dim=1).values.numpy()
+        distance = torch.cdist(f, self._views, compute_mode='donot_use_mm_for_euclid_dist').min(
+            dim=1).values.numpy()
         return np.clip(distance / self.config.density_scale, 0.0, 1.0).astype(np.float32)
 
     def _prior(self, k: int, batch) -> torch.Tensor:
@@ -440,10 +463,13 @@ class CnnEnsemblePolicy:
         return net.fc2(torch.relu(net.fc1(features)))
 
     def _logits(self, k: int, batch, gate=None) -> torch.Tensor:
-        prior = self._prior(k, batch)
+        trained = self._trained(k, batch)
         if gate is not None:
-            prior = prior * torch.as_tensor(gate[:len(prior)])[:, None]
-        return self._trained(k, batch) + self.config.prior_scale * prior
+            gate = torch.as_tensor(gate[:len(trained)])
+            if not bool(gate.any()):
+                return trained               # nothing new in view: no prior to add
+            return trained + self.config.prior_scale * self._prior(k, batch) * gate[:, None]
+        return trained + self.config.prior_scale * self._prior(k, batch)
 
     def fit(self, observations: Dict[str, np.ndarray], actions: np.ndarray,
             progress=None) -> 'CnnEnsemblePolicy':
