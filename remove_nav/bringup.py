@@ -26,7 +26,8 @@ DEFAULT_PARAMS = config_dir() / 'remove_nav.yaml'
 def build_nodes(context=None, use_sim: bool = True, scenario: Optional[str] = None,
                 seed: Optional[int] = None, operator: str = 'scripted', lockstep: bool = False,
                 real_time_factor: Optional[float] = None, gui: bool = False,
-                llm: bool = True, planner: str = 'remove', driven: bool = False) -> List:
+                llm: bool = True, planner: str = 'remove', driven: bool = False,
+                namespace: Optional[str] = None) -> List:
     """
     Create the graph's nodes (the caller adds them to an executor and destroys them).
 
@@ -37,6 +38,8 @@ def build_nodes(context=None, use_sim: bool = True, scenario: Optional[str] = No
     :param driven: the simulator has no loop of its own: :class:`Lockstep` drives it.
     :param planner: ``remove`` (cost map, policy, monitor, language) or ``dwa`` (the
         ``dwa_baseline`` node in their place; nobody is asked anything).
+    :param namespace: every node (and so every relative topic) under it, as a robot of a
+        fleet (``robot1``); ``/clock`` stays global.
     """
     if planner not in ('remove', 'dwa'):
         raise ValueError(f"planner must be 'remove' or 'dwa', got {planner!r}")
@@ -46,6 +49,8 @@ def build_nodes(context=None, use_sim: bool = True, scenario: Optional[str] = No
     from remove_nav.nodes.uncertainty_monitor import UncertaintyMonitorNode
     sim_time = [Parameter('use_sim_time', value=True)] if use_sim else []
     common = {'context': context} if context is not None else {}
+    if namespace:
+        common['namespace'] = namespace
     nodes = []
     if use_sim:
         from remove_sim.sim_node import HuskySimNode, ScriptedOperatorNode
@@ -111,7 +116,10 @@ class Lockstep:
 
     def __init__(self, nodes, context=None, control_hz: float = 20.0):
         from remove_sim.sim_node import HuskySimNode
-        self.sim = next(n for n in nodes if isinstance(n, HuskySimNode))
+        # Several simulators (a fleet, one world per robot) step together; the first one's
+        # clock is the graph's /clock.
+        self.sims = [n for n in nodes if isinstance(n, HuskySimNode)]
+        self.sim = self.sims[0]
         self.period = 1.0 / control_hz
         self.executor = SingleThreadedExecutor(context=context)
         for node in nodes:
@@ -155,15 +163,18 @@ class Lockstep:
 
     def cycle(self):
         """One control period: sense, tick, react, move."""
-        sim = self.sim
-        sim.publish_odometry()
+        for sim in self.sims:
+            sim.publish_odometry()
         self.settle()
-        if sim.scan_due:
+        due = [sim for sim in self.sims if sim.scan_due]
+        for sim in due:
             sim.publish_scan()
+        if due:
             self.settle()
-        sim.publish_clock()
+        self.sim.publish_clock()
         self.settle()
-        sim.advance(self.period)
+        for sim in self.sims:
+            sim.advance(self.period)
 
     def shutdown(self):
         self.executor.shutdown(timeout_sec=1.0)

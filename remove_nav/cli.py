@@ -22,6 +22,7 @@ BENCHMARKS = {
     'language': 'translator accuracy and latency per backend on the labelled instructions',
     'table': "the paper's table in simulation: DWA vs RE-MOVE with and without feedback",
     'soak': 'the graph as separate processes for minutes: memory growth, CPU, command gaps',
+    'fleet': 'how long robots wait for one person as the fleet grows (demo --robots N)',
 }
 
 

@@ -19,7 +19,7 @@ import time
 EXIT_OK, EXIT_FAILED = 0, 1
 
 
-def _observer(context):
+def _observer(context, namespace=None):
     """A node that follows the run: status, mode, help requests, instructions, steps."""
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -29,9 +29,11 @@ def _observer(context):
 
     class Observer(Node):
         def __init__(self):
-            super().__init__('demo_observer', context=context)
+            super().__init__('demo_observer', context=context,
+                             **({'namespace': namespace} if namespace else {}))
             self.status, self.mode = None, Mode.IDLE
             self.helps, self.instructions, self.feedback = [], [], []
+            self.sequences = []
             latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
             self.create_subscription(String, Topic.SIM_STATUS, self._status, 10)
             self.create_subscription(String, Topic.STATE, self._state, latched)
@@ -39,6 +41,8 @@ def _observer(context):
             self.create_subscription(String, Topic.INSTRUCTION,
                                      lambda m: self.instructions.append(m.data), 10)
             self.create_subscription(String, Topic.FEEDBACK, self._feedback, 10)
+            self.create_subscription(String, Topic.ACTION_SEQUENCE,
+                                     lambda m: self.sequences.append(json.loads(m.data)), 10)
 
         def _status(self, msg):
             self.status = json.loads(msg.data)
@@ -117,9 +121,7 @@ def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
             world = sim.world
             summary = {
                 'scenario': spec.name, 'seed': seed, 'operator': operator,
-                'outcome': 'goal reached' if world.goal_reached and not world.collided else
-                f'collision with {world.collided_with}' if world.collided else
-                'time limit' if world.timed_out else 'stopped',
+                'outcome': _outcome(world),
                 'reached': bool(world.goal_reached and not world.collided),
                 'sim_time_s': round(world.time, 2), 'wall_time_s': round(wall, 1),
                 'real_time_factor': round(world.time / max(wall, 1e-9), 2),
@@ -140,6 +142,130 @@ def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
     summary['report'] = str(paths.get('report', out / 'report.md'))
     (out / 'summary.json').write_text(json.dumps(summary, indent=2))
     return summary
+
+
+def _outcome(world) -> str:
+    return ('goal reached' if world.goal_reached and not world.collided else
+            f'collision with {world.collided_with}' if world.collided else
+            'time limit' if world.timed_out else 'stopped')
+
+
+def misdirected(sequences, said, namespace) -> int:
+    """
+    Action sequences a robot carried out that were words meant for another robot.
+
+    :param sequences: the robot's ``remove/action_sequence`` payloads.
+    :param said: ``[(namespace, words)]``, everything the operator said, in order.
+    """
+    mine = [words for ns, words in said if ns == namespace]
+    others = {words for ns, words in said if ns != namespace}
+    count = 0
+    for seq in sequences:
+        if seq.get('command') != 'execute':
+            continue
+        text = seq.get('instruction', '')
+        if text in mine:
+            mine.remove(text)
+        elif text in others:
+            count += 1
+    return count
+
+
+def run_fleet(robots: int, scenario='scenario2', seed=0, out=None, llm=True, quiet=False,
+              wall_limit_s=1800.0) -> dict:
+    """
+    ``robots`` robots, each with its own simulator world (seeds ``seed``, ``seed + 1``, ...)
+    and its whole stack under ``robot1`` .. ``robotN`` on one ROS domain, and one scripted
+    person serving them one answer at a time (:mod:`remove_sim.fleet_operator`), in one
+    deterministic lockstep. Writes a run folder per robot and ``fleet.json``.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+    from remove_nav.bringup import build_nodes, DEFAULT_PARAMS, in_lockstep, ros_args
+    from remove_nav.core.bags import REMOVE_TOPICS
+    from remove_nav.record import BagRecorder
+    from remove_sim import load_scenario
+    from remove_sim.sim_node import FleetOperatorNode
+
+    spec = load_scenario(scenario)
+    out = pathlib.Path(out or f'runs/fleet-{robots}-{spec.name}-seed{seed}-'
+                       f'{datetime.datetime.now().strftime("%Y%m%d-%H%M%S")}')
+    out.mkdir(parents=True, exist_ok=True)
+    names = [f'robot{k}' for k in range(1, robots + 1)]
+    seeds = {name: seed + k for k, name in enumerate(names)}
+    context = Context()
+    rclpy.init(args=ros_args(DEFAULT_PARAMS), context=context)
+    try:
+        nodes, sims, observers, recorders = [], {}, {}, {}
+        for name in names:
+            stack = build_nodes(context=context, scenario=scenario, seed=seeds[name],
+                                operator='none', driven=True, llm=llm, namespace=name)
+            sims[name] = stack[0]
+            observers[name] = _observer(context, name)
+            recorder_node = rclpy.create_node('demo_recorder', namespace=name, context=context)
+            (out / name).mkdir(exist_ok=True)
+            recorders[name] = BagRecorder(recorder_node, out / name / 'bag', REMOVE_TOPICS,
+                                          storage='mcap')
+            nodes += stack + [observers[name], recorder_node]
+        operator = FleetOperatorNode({f'/{n}': (scenario, seeds[n]) for n in names},
+                                     context=context,
+                                     parameter_overrides=[Parameter('use_sim_time', value=True)])
+        nodes.append(operator)
+        started, last_print = time.monotonic(), -1.0
+        with in_lockstep(nodes, context) as step:
+            while not all(o.finished for o in observers.values()) and \
+                    time.monotonic() - started < wall_limit_s:
+                step.cycle()
+                t = step.sim.world.time
+                if not quiet and t - last_print >= 5.0:
+                    last_print = t
+                    print(f't={t:5.1f} s  ' + '  '.join(
+                        f'{n}: {observers[n].mode} ({len(observers[n].helps)} asked)'
+                        for n in names), flush=True)
+            step.settle()
+            wall = time.monotonic() - started
+            for recorder in recorders.values():
+                recorder.close()
+            sim_time = step.sim.world.time
+            fleet = {'robots': {}, 'operator': {
+                'answers': len(operator.said),
+                'busy_fraction': round(operator.busy_s / max(sim_time, 1e-9), 4)},
+                'scenario': spec.name, 'seeds': seeds, 'sim_time_s': round(sim_time, 2),
+                'wall_time_s': round(wall, 1),
+                'real_time_factor': round(sim_time / max(wall, 1e-9), 2)}
+            for name in names:
+                world = sims[name].world
+                fleet['robots'][name] = {
+                    'outcome': _outcome(world),
+                    'help_requests': len(observers[name].helps),
+                    'waited_s': operator.waited[f'/{name}'],
+                    'answers_to_other_robots': misdirected(observers[name].sequences,
+                                                           operator.said, f'/{name}'),
+                    'sim_time_s': round(world.time, 2),
+                    'instructions': [w for ns, w in operator.said if ns == f'/{name}']}
+    finally:
+        rclpy.try_shutdown(context=context)
+    from remove_nav.report import write_report
+    from remove_nav.runlog import RunLog
+    for name in names:
+        log = RunLog.from_bag(out / name / 'bag')
+        write_report(log, out / name, scenario=spec.sample(seeds[name]))
+    (out / 'fleet.json').write_text(json.dumps(fleet, indent=2))
+    return fleet
+
+
+def print_fleet(fleet, out):
+    print('\nfleet summary')
+    for name, r in fleet['robots'].items():
+        waits = ', '.join(f'{w:.1f}' for w in r['waited_s']) or '-'
+        print(f'  {name:<8} {r["outcome"]:<22} asked {r["help_requests"]}, waited {waits} s, '
+              f'answers meant for another robot: {r["answers_to_other_robots"]}')
+    op = fleet['operator']
+    print(f'  operator {op["answers"]} answers, busy {op["busy_fraction"]:.1%} of '
+          f'{fleet["sim_time_s"]} s; {fleet["wall_time_s"]} s wall '
+          f'({fleet["real_time_factor"]}x real time)')
+    print(f'  run folder {out} (fleet.json; per robot: bag, report.md, plots)')
 
 
 def print_summary(summary):
@@ -175,7 +301,23 @@ def main(argv=None) -> int:
     parser.add_argument('--gui', action='store_true', help='show the PyBullet GUI')
     parser.add_argument('--no-llm', action='store_true',
                         help='do not load the language model (the parser alone translates)')
+    parser.add_argument('--robots', type=int, metavar='N',
+                        help='a fleet: N robots, each its own world (seeds SEED, SEED+1, ...) '
+                             'and stack under robot1..robotN, one scripted person answering '
+                             'them one at a time; writes DIR/fleet.json and a run folder per '
+                             'robot')
     args = parser.parse_args(argv)
+    if args.robots is not None and args.robots < 1:
+        parser.error(f'--robots must be at least 1, got {args.robots}')
+    if args.robots is not None:
+        if args.operator != 'scripted' or args.gui:
+            parser.error('--robots N runs with the scripted fleet operator and no GUI')
+        fleet = run_fleet(args.robots, args.scenario, args.seed, args.out,
+                          llm=not args.no_llm)
+        out = args.out or '(runs/fleet-...)'
+        print_fleet(fleet, out)
+        return EXIT_OK if all('reached' in r['outcome'] for r in fleet['robots'].values()) \
+            else EXIT_FAILED
     summary = run(args.scenario, args.seed, args.operator, args.out, args.gui,
                   llm=not args.no_llm)
     print_summary(summary)

@@ -9,6 +9,8 @@ nav2_loopback_sim, the node only moves messages; the physics lives in :mod:`remo
 """
 
 import dataclasses
+import json
+from typing import Dict, List, Tuple
 
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
@@ -22,6 +24,7 @@ from std_msgs.msg import String
 from remove_nav import conversions
 from remove_nav.core.protocol import HELP_REQUEST_SCHEMA, SIM_STATUS_SCHEMA, Topic
 from remove_nav.core.settings import ConfigError, setting, Settings
+from remove_nav.fleet import Fleet, topic
 from remove_nav.nodes import Diagnostics, OK, run_node
 from remove_nav.params import declare_settings
 from remove_sim.operator import REPLY_DELAY_S, ReplySchedule, ScriptedOperator
@@ -302,6 +305,81 @@ class ScriptedOperatorNode(Node):
         self.answers.append(answer)
         self.get_logger().info(f'operator says: {answer.text!r}')
         self.pub.publish(String(data=answer.text))
+
+
+class FleetOperatorNode(Node):
+    """
+    The scripted person looking after a fleet: one person, one answer at a time.
+
+    It serves every robot of :class:`remove_nav.fleet.Fleet` (the fleet console's
+    bookkeeping): it takes the request that has waited longest, spends ``reply_delay_s`` of
+    sim time answering it (the rest queue meanwhile), and says the words of that robot's own
+    :class:`~remove_sim.operator.ScriptedOperator` (its world's ground truth, where the robot is
+    by its odometry) on that robot's ``remove/instruction``. It keeps what a fleet report
+    needs: per robot the waits, and which words went where.
+
+    :param robots: ``{namespace: (scenario name, seed)}`` of the robots it looks after.
+    :param reply_delay_s: the time one answer takes [s of sim time].
+    """
+
+    def __init__(self, robots: Dict[str, Tuple[str, int]], reply_delay_s: float = REPLY_DELAY_S,
+                 **kwargs):
+        super().__init__('fleet_operator', **kwargs)
+        self.fleet = Fleet()
+        self.fleet.discovered(robots)
+        self.reply_delay_s = float(reply_delay_s)
+        self.operators, self.publishers_ = {}, {}
+        self.waited: Dict[str, List[float]] = {ns: [] for ns in robots}
+        self.said: List[Tuple[str, str]] = []        # (namespace, words), in order
+        self.busy_s = 0.0
+        self._answering = None                         # (request, done at)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        for ns, (scenario, seed) in robots.items():
+            world = load_scenario(scenario).sample(seed)
+            self.operators[ns] = ScriptedOperator(world.obstacles, (world.goal.x, world.goal.y),
+                                                  seed=seed)
+            self.publishers_[ns] = self.create_publisher(String, topic(ns, Topic.INSTRUCTION),
+                                                         10)
+            self.create_subscription(String, topic(ns, Topic.HELP_REQUEST),
+                                     lambda m, ns=ns: self._on_help(ns, m), 10)
+            self.create_subscription(String, topic(ns, Topic.STATE),
+                                     lambda m, ns=ns: self._on_state(ns, m), latched)
+            self.create_subscription(Odometry, topic(ns, Topic.ODOM),
+                                     lambda m, ns=ns: self._on_odom(ns, m), 10)
+        self._poses = {}
+        self.create_timer(0.05, self._on_timer)
+
+    def now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_help(self, ns, msg):
+        self.fleet.on_help(ns, json.loads(msg.data), self.now())
+
+    def _on_state(self, ns, msg):
+        self.fleet.on_state(ns, json.loads(msg.data))
+
+    def _on_odom(self, ns, msg):
+        self._poses[ns], _ = conversions.odometry_pose(msg)
+
+    def _on_timer(self):
+        t = self.now()
+        if self._answering is not None:
+            request, done = self._answering
+            if t + 1e-6 < done:
+                return
+            self._answering = None
+            self.busy_s += self.reply_delay_s
+            pose = self._poses.get(request.robot, (0.0, 0.0, 0.0))
+            answer = self.operators[request.robot].answer(pose)
+            self.fleet.answered(request.robot)
+            self.waited[request.robot].append(round(t - request.heard_at, 3))
+            self.said.append((request.robot, answer.text))
+            self.get_logger().info(f'to {request.robot}: {answer.text!r}')
+            self.publishers_[request.robot].publish(String(data=answer.text))
+            return
+        waiting = self.fleet.open_requests()
+        if waiting:
+            self._answering = (waiting[0], t + self.reply_delay_s)
 
 
 def main(args=None):

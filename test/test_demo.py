@@ -52,3 +52,31 @@ def test_the_bag_replayed_reproduces_the_help_requests(run):
     assert len(replayed) == len(live) >= 1
     assert all(abs(a - b) <= CONTROL_PERIOD + 1e-6 for a, b in zip(live, replayed)), \
         (live, replayed)
+
+
+def test_three_robots_one_person_every_goal_and_no_answer_to_the_wrong_robot(tmp_path):
+    """`remove-nav demo --robots 3 --no-llm --out DIR`, as the issue's acceptance runs it."""
+    import subprocess
+    import sys
+    out = tmp_path / 'fleet'
+    done = subprocess.run([sys.executable, '-m', 'remove_nav.cli', 'demo', '--robots', '3',
+                           '--no-llm', '--out', str(out)], capture_output=True, text=True,
+                          timeout=900)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    assert 'Traceback' not in done.stderr
+    fleet = json.loads((out / 'fleet.json').read_text())
+    assert set(fleet['robots']) == {'robot1', 'robot2', 'robot3'}
+    for name, robot in fleet['robots'].items():
+        assert 'reached' in robot['outcome'], (name, robot)
+        assert robot['answers_to_other_robots'] == 0
+        assert robot['help_requests'] >= 1
+        # Every request waited at least the person's reply delay: one answer at a time.
+        assert len(robot['waited_s']) == robot['help_requests']
+        assert all(w >= 1.0 - 1e-6 for w in robot['waited_s'])
+        assert (out / name / 'bag' / 'metadata.yaml').is_file()
+        assert 'goal reached' in (out / name / 'report.md').read_text().lower()
+    op = fleet['operator']
+    assert op['answers'] == sum(r['help_requests'] for r in fleet['robots'].values())
+    assert 0.0 < op['busy_fraction'] < 1.0
+    # Someone had to wait for another robot's answer: the person is one.
+    assert max(w for r in fleet['robots'].values() for w in r['waited_s']) > 1.5

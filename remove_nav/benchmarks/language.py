@@ -12,13 +12,13 @@ under 2 s median.
 """
 
 import argparse
-import json
 import pathlib
 import statistics
 import time
 
 import yaml
 
+from remove_nav.benchmarks import write_json
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.language import Translator, TranslatorSettings
 from remove_nav.core.language.llm import LlmBackend
@@ -251,10 +251,7 @@ def run(argv=None) -> dict:
     print('\n'.join(lines))
 
     results = {'parser': parsed, 'grounding': grounding, 'llm': llm, 'targets': targets}
-    if args.json:
-        path = pathlib.Path(args.json)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(results, indent=2))
+    write_json(args.json, results)
     return results
 
 

@@ -5,12 +5,20 @@ Shows help requests, the robot's mode and the translator's feedback as they arri
 instructions line by line and publishes them on ``remove/instruction``. It is an ordinary ROS
 node, so it works from a laptop on the same ROS domain as the robot (same ``ROS_DOMAIN_ID``;
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``, the default, reaches the robot's network).
+
+With ``--fleet`` it serves every robot on the domain: it finds each namespace whose monitor
+publishes ``remove/help_request`` (graph introspection, every second; a robot that leaves the
+graph drops out), lists the open requests oldest first with how long each robot has waited,
+shows every robot's mode, e-stop and last feedback, and sends what the person types to the
+robot being answered: the one selected with ``@robot2`` (``@robot2 turn left 30 degrees``
+selects and answers at once), else the one waiting longest. ``list`` shows the view again.
 """
 
 import json
 import sys
 import threading
 import time
+from typing import Optional
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -18,7 +26,17 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import String
 
+from remove_nav import fleet as fleet_model
 from remove_nav.core.protocol import Topic
+
+
+def json_object(data: str) -> Optional[dict]:
+    """The JSON object a message carries, or None when it is not one."""
+    try:
+        payload = json.loads(data)
+    except ValueError:
+        return None
+    return payload if isinstance(payload, dict) else None
 
 
 def render(kind: str, payload: dict) -> str:
@@ -50,11 +68,8 @@ class OperatorConsoleNode(Node):
                                  latched)
 
     def _show(self, kind, msg):
-        try:
-            payload = json.loads(msg.data)
-            if not isinstance(payload, dict):
-                raise ValueError('not an object')
-        except ValueError:
+        payload = json_object(msg.data)
+        if payload is None:
             self.get_logger().warn(f'unreadable {kind} message: {msg.data[:80]!r}')
             return
         if kind == 'help' and payload.get('republished'):
@@ -75,7 +90,114 @@ class OperatorConsoleNode(Node):
         self.pub.publish(String(data=text))
 
 
-def read_lines(node: OperatorConsoleNode, stream=sys.stdin):
+class FleetConsoleNode(Node):
+    """The console for several robots, each under its own namespace."""
+
+    def __init__(self, out=sys.stdout, discover_s: float = 1.0, **kwargs):
+        super().__init__('fleet_console', **kwargs)
+        self.out = out
+        self.fleet = fleet_model.Fleet()
+        self._lock = threading.Lock()
+        self._handles = {}              # namespace -> (publisher, subscriptions)
+        self.sent = []                  # (namespace, text): what went where
+        self.create_timer(discover_s, self.discover)
+
+    def now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def discover(self):
+        """Follow the graph: robots whose monitor publishes help requests are in the fleet."""
+        names = [name for name, _ in self.get_topic_names_and_types()]
+        present = [ns for ns in fleet_model.help_namespaces(names)
+                   if self.count_publishers(fleet_model.topic(ns, Topic.HELP_REQUEST)) > 0]
+        with self._lock:
+            added, dropped = self.fleet.discovered(present)
+        for ns in added:
+            self._attach(ns)
+            print(f'(robot {fleet_model.robot_name(ns)} joined)', file=self.out, flush=True)
+        for ns in dropped:
+            with self._lock:
+                publisher, subscriptions = self._handles.pop(ns)
+            for sub in subscriptions:
+                self.destroy_subscription(sub)
+            self.destroy_publisher(publisher)
+            print(f'(robot {fleet_model.robot_name(ns)} left the graph)', file=self.out,
+                  flush=True)
+
+    def _attach(self, ns):
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        t = fleet_model.topic
+        subs = [self.create_subscription(String, t(ns, Topic.HELP_REQUEST),
+                                         lambda m, ns=ns: self._on('help', ns, m), 10),
+                self.create_subscription(String, t(ns, Topic.STATE),
+                                         lambda m, ns=ns: self._on('state', ns, m), latched),
+                self.create_subscription(String, t(ns, Topic.FEEDBACK),
+                                         lambda m, ns=ns: self._on('feedback', ns, m), 10)]
+        publisher = self.create_publisher(String, t(ns, Topic.INSTRUCTION), 10)
+        with self._lock:
+            self._handles[ns] = (publisher, subs)
+
+    def _on(self, kind, ns, msg):
+        payload = json_object(msg.data)
+        if payload is None:
+            self.get_logger().warn(f'unreadable {kind} message from {ns}: {msg.data[:80]!r}')
+            return
+        name = fleet_model.robot_name(ns)
+        with self._lock:
+            if kind == 'help':
+                if self.fleet.on_help(ns, payload, self.now()) is not None:
+                    print(f'\n*** {name} ASKS FOR HELP: {payload.get("message", "")}',
+                          file=self.out, flush=True)
+            elif kind == 'state':
+                self.fleet.on_state(ns, payload)
+            else:
+                self.fleet.on_feedback(ns, payload)
+                print(f'{name}: {render("feedback", payload)}', file=self.out, flush=True)
+
+    def show(self):
+        with self._lock:
+            lines = self.fleet.lines(self.now())
+        print('\n'.join(lines), file=self.out, flush=True)
+
+    def say(self, text: str) -> Optional[str]:
+        """
+        Send a typed line to the robot being answered (``@name`` first selects one).
+
+        :return: the namespace it went to, or None (nobody to send it to, said why).
+        """
+        text = text.strip()
+        if text == 'list':
+            self.show()
+            return None
+        with self._lock:
+            if text.startswith('@'):
+                name, _, text = text[1:].partition(' ')
+                if self.fleet.select(name) is None:
+                    known = ', '.join(r.name for r in self.fleet.robots.values()) or 'none'
+                    print(f'(no robot {name!r}; robots: {known})', file=self.out, flush=True)
+                    return None
+                text = text.strip()
+            ns = self.fleet.target()
+            if not text:
+                print(f'(answering {fleet_model.robot_name(ns)})', file=self.out, flush=True)
+                return None
+            if ns is None:
+                print('(no robot is waiting for help; say @name first to talk to one)',
+                      file=self.out, flush=True)
+                return None
+            if ns not in self._handles:
+                print(f'({fleet_model.robot_name(ns)} is still joining; say it again)',
+                      file=self.out, flush=True)
+                return None
+            self.fleet.answered(ns)
+            publisher = self._handles[ns][0]
+        publisher.publish(String(data=text))
+        self.sent.append((ns, text))
+        print(f'(to {fleet_model.robot_name(ns)}: {text})', file=self.out, flush=True)
+        return ns
+
+
+def read_lines(node, stream=sys.stdin):
     """Publish each line typed; returns at end of input."""
     for line in stream:
         text = line.strip()
@@ -84,10 +206,21 @@ def read_lines(node: OperatorConsoleNode, stream=sys.stdin):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = OperatorConsoleNode()
-    print('operator console: type an instruction and press Enter ("stop" halts the robot, '
-          'Ctrl-D quits)', flush=True)
+    argv = list(sys.argv[1:] if args is None else args)
+    fleet = '--fleet' in argv
+    argv = [a for a in argv if a != '--fleet']
+    if '-h' in argv or '--help' in argv:
+        print('usage: remove-nav operator [--fleet] [--ros-args ...]\n\n' + __doc__.strip(),
+              flush=True)
+        return 0
+    rclpy.init(args=['operator_console'] + argv)
+    node = FleetConsoleNode() if fleet else OperatorConsoleNode()
+    if fleet:
+        print('fleet console: answers go to the robot waiting longest; "@robot2 ..." picks one, '
+              '"list" shows every robot, Ctrl-D quits', flush=True)
+    else:
+        print('operator console: type an instruction and press Enter ("stop" halts the robot, '
+              'Ctrl-D quits)', flush=True)
     reader = threading.Thread(target=read_lines, args=(node,), daemon=True)
     reader.start()
     try:
