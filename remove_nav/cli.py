@@ -71,9 +71,35 @@ COMMANDS = {
 }
 
 
+# A user's mistake, whichever command meets it: (module, exception class). Looked up when an
+# exception arrives, so no command pays for importing what it does not use.
+USER_ERRORS = (('remove_nav.core.settings', 'ConfigError'),       # bad YAML, settings, names
+               ('remove_nav.core.bags', 'BagError'),              # missing or corrupt bags
+               ('remove_nav.core.policy', 'PolicyFileError'),     # a policy file that is not
+               ('remove_nav.core.executor', 'StepError'))
+
+
+def user_error(exc: BaseException) -> bool:
+    """Whether ``exc`` is a user's mistake to report in one line (exit 2), not a bug."""
+    if isinstance(exc, (FileNotFoundError, IsADirectoryError, NotADirectoryError,
+                        PermissionError)):
+        return True
+    for module, name in USER_ERRORS:
+        cls = getattr(sys.modules.get(module), name, None)
+        if cls is not None and isinstance(exc, cls):
+            return True
+    return False
+
+
 def _run_command(args, rest):
     module = importlib.import_module(COMMANDS[args.command][0])
-    return module.main(rest or None)
+    try:
+        return module.main(rest or None)
+    except Exception as exc:  # noqa: B902 - sorted into mistakes and bugs right here
+        if not user_error(exc):
+            raise
+        print(f'remove-nav {args.command}: {" ".join(str(exc).split())}', file=sys.stderr)
+        return 2
 
 
 def build_parser():

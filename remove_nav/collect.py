@@ -53,7 +53,7 @@ def main(argv=None) -> int:
                     cmd_topic=args.cmd_topic, goal=args.goal)
             except BagError as exc:
                 print(f'remove-nav collect: {exc}', file=sys.stderr)
-                return 1
+                return 2
         else:
             from remove_sim import load_scenario
             from remove_sim.demonstrations import collect

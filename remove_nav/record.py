@@ -321,7 +321,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     if args.duration is not None and args.duration <= 0:
         print('remove-nav record: --duration must be > 0', file=sys.stderr)
-        return 1
+        return 2
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
@@ -333,7 +333,7 @@ def main(argv=None) -> int:
             recorder = BagRecorder(node, args.out, _topics_from(args), args.storage)
         except (FileExistsError, ValueError) as exc:
             print(f'remove-nav record: {exc}', file=sys.stderr)
-            return 1
+            return 2
         print(f'recording {len(recorder.counts)} topic(s) into {recorder.path} '
               f'({args.storage}); Ctrl-C stops')
         executor = SingleThreadedExecutor()

@@ -594,7 +594,7 @@ def main(argv=None) -> int:
         return 130
     except (BagError, ConfigError, OSError, ValueError) as exc:
         print(f'remove-nav replay: {exc}', file=sys.stderr)
-        return 1
+        return 2
 
 
 def _replay(args, topics) -> int:

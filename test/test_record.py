@@ -146,5 +146,5 @@ def test_recorder_refuses_an_existing_folder_and_unknown_types(tmp_path):
 
 
 def test_record_command_refuses_an_existing_folder(tmp_path, capsys):
-    assert record_main(['--out', str(tmp_path), '--duration', '0.1']) == 1
+    assert record_main(['--out', str(tmp_path), '--duration', '0.1']) == 2
     assert 'exists' in capsys.readouterr().err

@@ -153,7 +153,7 @@ def test_a_bag_without_a_scan_names_what_is_missing(tmp_path, capsys):
                                        r'--scan-topic\. Topics in the bag: /odom '
                                        r'\(nav_msgs/msg/Odometry, 10\)'):
         replay_bag(path)
-    assert replay_main([str(path), '--out', str(tmp_path / 'out')]) == 1
+    assert replay_main([str(path), '--out', str(tmp_path / 'out')]) == 2
     err = capsys.readouterr().err
     assert "no messages on 'scan'" in err and 'Traceback' not in err
 
@@ -167,7 +167,7 @@ def test_a_truncated_bag_is_a_clear_error(tmp_path, drive_bag, capsys):
     (path / db3.name).write_bytes(db3.read_bytes()[:len(db3.read_bytes()) // 2])
     with pytest.raises(BagError, match='truncated or corrupt'):
         replay_bag(path)
-    assert replay_main([str(path), '--out', str(tmp_path / 'out')]) == 1
+    assert replay_main([str(path), '--out', str(tmp_path / 'out')]) == 2
     err = capsys.readouterr().err
     assert 'truncated or corrupt' in err and str(path) in err and 'Traceback' not in err
 

@@ -2,6 +2,7 @@
 
 import atexit
 import os
+import re
 import signal
 import sys
 
@@ -93,6 +94,12 @@ def stop_before_exit(node, publisher, send_zero, wait_s: float = 0.5):
         node.get_logger().warn(f'could not send zero velocity on exit: {exc}')
 
 
+def startup_message(exc: BaseException) -> str:
+    """One line of why a node cannot start, without rcl's C source positions."""
+    text = ' '.join(str(exc).split())
+    return re.sub(r',? at /\S+:\d+', '', text)
+
+
 def run_node(factory, name, args=None, startup_errors=()):
     """
     The Jazzy ``main`` of one node: init, build, spin until Ctrl-C, SIGTERM or shutdown, and
@@ -102,7 +109,8 @@ def run_node(factory, name, args=None, startup_errors=()):
     rclpy's own signal handler would shut the context down first; instead SIGINT and SIGTERM
     set a flag the spin loop checks every 0.1 s, and a second signal during clean-up is
     ignored. A node that cannot start because of its configuration (a bad parameter, a
-    missing model) logs why and exits with status 2, instead of a traceback. After a clean
+    missing model, a parameter out of its range, a parameter file that is missing or not YAML)
+    says why in one line and exits with status 2, instead of a traceback. After a clean
     stop the process exits with status 0 at once, without Python's slow teardown.
 
     :param factory: builds the node (called after ``rclpy.init``).
@@ -110,16 +118,23 @@ def run_node(factory, name, args=None, startup_errors=()):
     :param startup_errors: exception types, besides ``ConfigError``, that mean "cannot start".
     """
     import rclpy
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except rclpy._rclpy_pybind11.RCLError as exc:
+        # A parameter file that is missing or not YAML: rcl says so, with C source positions.
+        print(f'{name}: cannot start: {startup_message(exc)}', file=sys.stderr, flush=True)
+        raise SystemExit(2)
     stopping = []
     previous = {sig: signal.signal(sig, lambda *_: stopping.append(sig))
                 for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         node = factory()
-    except (ConfigError,) + tuple(startup_errors) as exc:
-        rclpy.logging.get_logger(name).error(str(exc))
+    except (ConfigError, InvalidParameterTypeException, InvalidParameterValueException) \
+            + tuple(startup_errors) as exc:
+        rclpy.logging.get_logger(name).error(f'cannot start: {startup_message(exc)}')
         rclpy.try_shutdown()
         raise SystemExit(2)
     executor = SingleThreadedExecutor()
