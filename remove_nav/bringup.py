@@ -84,8 +84,18 @@ def ros_args(params_file) -> List[str]:
 
 @contextlib.contextmanager
 def running(nodes, context=None, threads: int = 4):
-    """A MultiThreadedExecutor with ``nodes``; destroys them afterwards."""
-    executor = MultiThreadedExecutor(num_threads=threads, context=context)
+    """
+    An executor with ``nodes``; destroys them afterwards.
+
+    :param threads: 1: rclpy's EventsExecutor (one thread, callbacks from C++); more: a
+        MultiThreadedExecutor of that many threads (``remove-nav bench graph`` measures it:
+        README).
+    """
+    if threads == 1:
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor(context=context)
+    else:
+        executor = MultiThreadedExecutor(num_threads=threads, context=context)
     for node in nodes:
         executor.add_node(node)
     try:
@@ -213,6 +223,8 @@ def main(argv=None) -> int:
         print(f'remove-nav up: no parameter file {args.params_file}', file=sys.stderr)
         return 2
     rclpy.init(args=ros_args(args.params_file) + rest)
+    import torch
+    torch.set_num_threads(1)        # the policy's five small MLPs; no pool spinning beside
     try:
         nodes = build_nodes(use_sim=not args.no_sim, scenario=args.scenario, seed=args.seed,
                             operator=args.operator, gui=args.gui)

@@ -23,6 +23,7 @@ BENCHMARKS = {
     'table': "the paper's table in simulation: DWA vs RE-MOVE with and without feedback",
     'soak': 'the graph as separate processes for minutes: memory growth, CPU, command gaps',
     'fleet': 'how long robots wait for one person as the fleet grows (demo --robots N)',
+    'graph': 'the whole graph as processes, in one process and in lockstep: CPU, gaps, latency',
 }
 
 

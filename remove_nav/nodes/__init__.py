@@ -94,6 +94,11 @@ def stop_before_exit(node, publisher, send_zero, wait_s: float = 0.5):
         node.get_logger().warn(f'could not send zero velocity on exit: {exc}')
 
 
+EVENTS_EXECUTOR = os.environ.get('REMOVE_NAV_EXECUTOR', 'events') == 'events'
+"""Nodes spin rclpy's EventsExecutor (``REMOVE_NAV_EXECUTOR=single``: the
+SingleThreadedExecutor, to compare)."""
+
+
 def startup_message(exc: BaseException) -> str:
     """One line of why a node cannot start, without rcl's C source positions."""
     text = ' '.join(str(exc).split())
@@ -120,6 +125,7 @@ def run_node(factory, name, args=None, startup_errors=()):
     import rclpy
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -137,7 +143,9 @@ def run_node(factory, name, args=None, startup_errors=()):
         rclpy.logging.get_logger(name).error(f'cannot start: {startup_message(exc)}')
         rclpy.try_shutdown()
         raise SystemExit(2)
-    executor = SingleThreadedExecutor()
+    # rclpy's EventsExecutor (C++, shipped with Jazzy's rclpy): no wait set rebuilt per
+    # callback; see the README for what it saves.
+    executor = EventsExecutor() if EVENTS_EXECUTOR else SingleThreadedExecutor()
     executor.add_node(node)
     try:
         while not stopping and rclpy.ok():

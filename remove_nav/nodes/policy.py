@@ -264,6 +264,9 @@ class PolicyNode(Node):
 
 
 def main(args=None):
+    # Five small MLPs a tick: one thread is faster than torch's pool of spinning threads.
+    import torch
+    torch.set_num_threads(1)
     run_node(PolicyNode, 'policy', args, startup_errors=(PolicyFileError, FileNotFoundError))
 
 

@@ -100,13 +100,14 @@ class UncertaintyMonitorNode(Node):
             self.reasons.warn('sample', f'uncertainty sample ignored: not finite ({epistemic})')
             return
         self.reasons.clear('sample')
-        cp = Vector3Stamped()
-        cp.header = msg.header
-        cp.header.frame_id = self.config.base_frame
-        cp.vector.x = float(result.changepoint_probability)
-        cp.vector.y = _finite_or_zero(result.mean_before)
-        cp.vector.z = _finite_or_zero(result.mean_after)
-        self.cp_pub.publish(cp)
+        if self.cp_pub.get_subscription_count():      # plots and bags; nobody else needs it
+            cp = Vector3Stamped()
+            cp.header = msg.header
+            cp.header.frame_id = self.config.base_frame
+            cp.vector.x = float(result.changepoint_probability)
+            cp.vector.y = _finite_or_zero(result.mean_before)
+            cp.vector.z = _finite_or_zero(result.mean_after)
+            self.cp_pub.publish(cp)
         if update.request is not None:
             self.get_logger().info(f'help requested: {update.request["message"]}')
             self.help_pub.publish(conversions.json_msg(update.request))
