@@ -383,7 +383,8 @@ class FleetOperatorNode(Node):
 
 
 def main(args=None):
-    run_node(HuskySimNode, 'husky_sim', args)
+    # Its loop runs on a steady-clock timer: the SingleThreadedExecutor fires it.
+    run_node(HuskySimNode, 'husky_sim', args, events=False)
 
 
 def operator_main(args=None):

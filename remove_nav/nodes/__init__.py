@@ -1,6 +1,7 @@
 """Thin rclpy nodes: message -> conversions -> core -> conversions -> publish."""
 
 import atexit
+import ctypes
 import os
 import re
 import signal
@@ -105,7 +106,7 @@ def startup_message(exc: BaseException) -> str:
     return re.sub(r',? at /\S+:\d+', '', text)
 
 
-def run_node(factory, name, args=None, startup_errors=()):
+def run_node(factory, name, args=None, startup_errors=(), events: bool = True):
     """
     The Jazzy ``main`` of one node: init, build, spin until Ctrl-C, SIGTERM or shutdown, and
     clean up with the context still usable, so a node's last words (the policy's zero
@@ -121,6 +122,8 @@ def run_node(factory, name, args=None, startup_errors=()):
     :param factory: builds the node (called after ``rclpy.init``).
     :param name: the node's name, for the start-up error.
     :param startup_errors: exception types, besides ``ConfigError``, that mean "cannot start".
+    :param events: spin rclpy's EventsExecutor (False: the SingleThreadedExecutor, for a node
+        whose timers run on the steady clock, which the EventsExecutor did not fire here).
     """
     import rclpy
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
@@ -145,7 +148,7 @@ def run_node(factory, name, args=None, startup_errors=()):
         raise SystemExit(2)
     # rclpy's EventsExecutor (C++, shipped with Jazzy's rclpy): no wait set rebuilt per
     # callback; see the README for what it saves.
-    executor = EventsExecutor() if EVENTS_EXECUTOR else SingleThreadedExecutor()
+    executor = EventsExecutor() if EVENTS_EXECUTOR and events else SingleThreadedExecutor()
     executor.add_node(node)
     try:
         while not stopping and rclpy.ok():
@@ -166,4 +169,5 @@ def run_node(factory, name, args=None, startup_errors=()):
     atexit._run_exitfuncs()
     sys.stdout.flush()
     sys.stderr.flush()
+    ctypes.CDLL(None).fflush(None)     # C stdio (rcutils' log lines) buffers into a file
     os._exit(0)
