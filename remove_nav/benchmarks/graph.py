@@ -19,7 +19,6 @@ model loading, discovery) are not measured.
 import argparse
 import json
 import pathlib
-import signal
 import subprocess
 import sys
 import tempfile
@@ -81,12 +80,7 @@ def _measure(procs, seconds, warm_up, label):
     executor.add_node(probe.node)
 
     def spin_for(span):
-        end = time.monotonic() + span
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
-            dead = [n for n, p in procs.items() if p.poll() is not None]
-            if dead:
-                raise RuntimeError(f'{dead} exited during the {label} run')
+        soak.spin_beside(executor, procs, span, f'during the {label} run')
     try:
         spin_for(warm_up)
         start_cpu = {n: soak._cpu_s(p.pid) for n, p in procs.items()}
@@ -123,17 +117,6 @@ def _measure(procs, seconds, warm_up, label):
     return figures, cpu, rss
 
 
-def _stop(procs):
-    for p in procs.values():
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    for p in procs.values():
-        try:
-            p.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            p.kill()
-
-
 def _scenario(folder):
     path = soak._scenario(folder)
     import yaml
@@ -150,7 +133,7 @@ def run_processes(folder, seconds, warm_up):
     try:
         figures, cpu, rss = _measure(procs, seconds, warm_up, 'processes')
     finally:
-        _stop(procs)
+        soak.stop_processes(procs)
     nodes = {n: {'cpu_fraction': round(cpu[n], 3), 'rss_mb': round(rss[n], 1)} for n in cpu}
     figures['remove_nodes_cpu_fraction'] = round(sum(cpu[n] for n in REMOVE_NODES), 3)
     return figures, nodes
@@ -165,7 +148,7 @@ def run_one_process(folder, seconds, warm_up):
     try:
         figures, _, _ = _measure(procs, seconds, warm_up, 'one process')
     finally:
-        _stop(procs)
+        soak.stop_processes(procs)
     return figures
 
 

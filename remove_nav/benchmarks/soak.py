@@ -69,6 +69,29 @@ def _cpu_s(pid) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
+def spin_beside(executor, procs, seconds: float, where: str):
+    """Spin ``executor`` for ``seconds``; raise, saying ``where`` to look, if a process of
+    ``procs`` (``{name: Popen}``) exits meanwhile."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
+        dead = [n for n, p in procs.items() if p.poll() is not None]
+        if dead:
+            raise RuntimeError(f'{dead} exited; {where}')
+
+
+def stop_processes(procs):
+    """SIGINT every process still running, as Ctrl-C would; kill what is not gone in 10 s."""
+    for p in procs.values():
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in procs.values():
+        try:
+            p.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+
+
 class _Probe:
     """Listens to the graph; sends a new goal whenever the robot reaches one."""
 
@@ -170,12 +193,7 @@ def run(argv=None) -> dict:
     executor.add_node(probe.node)
 
     def spin_for(seconds):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
-            dead = [n for n, p in procs.items() if p.poll() is not None]
-            if dead:
-                raise RuntimeError(f'{dead} exited; logs in {folder}')
+        spin_beside(executor, procs, seconds, f'logs in {folder}')
     try:
         spin_for(args.warm_up)
         start_rss = {n: _rss_mb(p.pid) for n, p in procs.items()}
@@ -197,14 +215,7 @@ def run(argv=None) -> dict:
         executor.shutdown()
         probe.node.destroy_node()
         rclpy.try_shutdown(context=context)
-        for p in procs.values():
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for p in procs.values():
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop_processes(procs)
     gaps = probe.gaps_ms()
     result = {
         'minutes': round(wall / 60.0, 2), 'lidar_hz': LIDAR_HZ,

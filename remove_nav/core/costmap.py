@@ -29,6 +29,7 @@ from typing import Optional, Tuple
 
 import cv2
 import numpy as np
+from scipy import ndimage
 
 from remove_nav.core.settings import ConfigError, setting, Settings
 
@@ -181,6 +182,18 @@ def obstacle_layer_from_occupancy(values, config: CostmapConfig) -> np.ndarray:
     cost = occupancy_values_to_costmap(values, config)
     half_step = occupancy_full_scale(config) / 200.0
     return (cost >= config.obstacle_weight - half_step).astype(np.float32)
+
+
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+def obstacle_groups(layer) -> Tuple[np.ndarray, int]:
+    """
+    The obstacle layer's groups of 8-connected cells: ``(labels, count)``, ``labels`` the
+    ``(L, L)`` group of each cell (1..count; 0 where no obstacle is).
+    """
+    labels, count = ndimage.label(np.asarray(layer) > 0.5, structure=_EIGHT)
+    return labels, int(count)
 
 
 def _disc_kernel(radius_cells: float) -> Optional[np.ndarray]:

@@ -18,11 +18,8 @@ import math
 from typing import Optional, Tuple
 
 import numpy as np
-from scipy import ndimage
 
-from remove_nav.core.costmap import CostmapConfig
-
-_EIGHT = np.ones((3, 3), dtype=bool)
+from remove_nav.core.costmap import CostmapConfig, obstacle_groups
 
 
 class HelpedObstacles:
@@ -131,7 +128,7 @@ class HelpedObstacles:
         rows, cols = np.nonzero(layer > 0.5)
         if not rows.size:
             return obstacles, obstacles
-        labels, count = ndimage.label(layer > 0.5, structure=_EIGHT)
+        labels, count = obstacle_groups(layer)
         cell_labels = labels[rows, cols]
         hidden = np.zeros(count + 1, dtype=bool)
         if goal is not None:

@@ -28,12 +28,12 @@ import dataclasses
 import math
 from typing import List, Optional, Sequence, Tuple
 
-import cv2
 import numpy as np
 
 from remove_nav.core import husky
 from remove_nav.core.actions import ActionSet
-from remove_nav.core.costmap import cell_centres, CostmapConfig, obstacle_layer_from_occupancy
+from remove_nav.core.costmap import (cell_centres, CostmapConfig, obstacle_groups,
+                                     obstacle_layer_from_occupancy)
 from remove_nav.core.language.references import AROUND, BEYOND, Reference, THROUGH, TOWARDS
 from remove_nav.core.language.settings import GroundingSettings
 
@@ -181,9 +181,8 @@ class Grounder:
         see (each cell ahead pushed back along the view's heading, up to ``hidden_depth``: the
         depth of what faces the robot): ``(x, y, group, at the view's side edge, seen)`` rows.
         """
-        layer = (np.asarray(view.obstacle) > 0).astype(np.uint8)
-        count, labels = cv2.connectedComponents(layer, connectivity=8)
-        rows, cols = np.nonzero(layer)
+        labels, _ = obstacle_groups(view.obstacle)
+        rows, cols = np.nonzero(labels)
         xs, ys = cell_centres(view.config)
         px, py = np.asarray(xs).reshape(-1)[cols], np.asarray(ys).reshape(-1)[rows]
         edge = view.half_side - view.config.resolution
