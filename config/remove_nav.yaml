@@ -8,7 +8,8 @@
     scenario: scenario2          # name in config/scenarios, or a YAML path
     seed: 0
     real_time_factor: 1.0        # sim s per wall s; 0 = as fast as possible
-    tick_hz: 40.0                # /clock + odom rate [Hz, sim time]; divides physics_rate_hz
+    tick_hz: 40.0                # odom rate [Hz, sim time]; divides physics_rate_hz
+    clock_hz: 20.0               # /clock rate [Hz, sim time]: >= the control rate; divides tick_hz
     lockstep_hz: 0.0             # >0: wait for each control period's cmd_vel (deterministic)
     lockstep_timeout_s: 1.0      # longest wait for it [s, wall clock]
     cmd_vel_timeout_s: 0.5       # zero velocity after this long without cmd_vel [s]

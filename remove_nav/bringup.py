@@ -1,9 +1,10 @@
 """
 ``bringup`` (also ``remove-nav up``): every node in one process, the stand-in for ros2 launch.
 
-One MultiThreadedExecutor spins the nodes (as ``examples_rclpy_executors/composed.py`` does);
-the parameters come from ``config/remove_nav.yaml`` (or ``--params-file``), applied to each
-node by name, with ``use_sim_time`` set on every node but the simulator when it runs.
+One executor spins the nodes, as ``examples_rclpy_executors/composed.py`` does (the
+SingleThreadedExecutor; ``--threads N`` for a MultiThreadedExecutor); the parameters come from
+``config/remove_nav.yaml`` (or ``--params-file``), applied to each node by name, with
+``use_sim_time`` set on every node but the simulator when it runs.
 """
 
 import argparse
@@ -83,17 +84,18 @@ def ros_args(params_file) -> List[str]:
 
 
 @contextlib.contextmanager
-def running(nodes, context=None, threads: int = 4):
+def running(nodes, context=None, threads: int = 1):
     """
     An executor with ``nodes``; destroys them afterwards.
 
-    :param threads: 1: rclpy's EventsExecutor (one thread, callbacks from C++); more: a
-        MultiThreadedExecutor of that many threads (``remove-nav bench graph`` measures it:
-        README).
+    :param threads: 1: rclpy's SingleThreadedExecutor, every callback in turn; more: a
+        MultiThreadedExecutor of that many threads. ``remove-nav bench graph`` measured the
+        whole graph on 2 cores: one thread keeps real time at 0.30 of a core; 4 threads
+        took a whole core and fell to 0.22-0.39x real time, the threads taking the
+        interpreter from each other (README).
     """
     if threads == 1:
-        from rclpy.experimental import EventsExecutor
-        executor = EventsExecutor(context=context)
+        executor = SingleThreadedExecutor(context=context)
     else:
         executor = MultiThreadedExecutor(num_threads=threads, context=context)
     for node in nodes:
@@ -218,17 +220,23 @@ def main(argv=None) -> int:
                         help='scripted: the simulated person answers help requests (default '
                              'none: answer with remove-nav operator)')
     parser.add_argument('--gui', action='store_true', help='show the PyBullet GUI')
+    parser.add_argument('--threads', type=int, default=1, metavar='N',
+                        help='executor threads (default 1, the SingleThreadedExecutor: on 2 '
+                             'cores the whole graph kept real time with one thread and fell '
+                             'behind with 4)')
     args, rest = parser.parse_known_args(argv)
     if not pathlib.Path(args.params_file).is_file():
         print(f'remove-nav up: no parameter file {args.params_file}', file=sys.stderr)
         return 2
+    if args.threads < 1:
+        parser.error('--threads must be at least 1')
     rclpy.init(args=ros_args(args.params_file) + rest)
     import torch
     torch.set_num_threads(1)        # the policy's five small MLPs; no pool spinning beside
     try:
         nodes = build_nodes(use_sim=not args.no_sim, scenario=args.scenario, seed=args.seed,
                             operator=args.operator, gui=args.gui)
-        with running(nodes) as executor:
+        with running(nodes, threads=args.threads) as executor:
             executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

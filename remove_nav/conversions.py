@@ -4,6 +4,7 @@ ROS messages <-> numpy and plain Python. Imports ``*_msgs``, never ``rclpy.node`
 Frames follow REP-105 (``odom`` -> ``base_link``), axes and units REP-103, scans REP-117.
 """
 
+import array
 import math
 from typing import Any, Mapping, Optional
 
@@ -54,7 +55,7 @@ def laser_scan_msg(ranges, angle_min, angle_increment, range_min, range_max, sta
     msg.range_max = float(range_max)
     msg.scan_time = float(scan_time)
     msg.time_increment = 0.0
-    msg.ranges = ranges
+    msg.ranges = array.array('f', ranges.tobytes())
     return msg
 
 
@@ -95,6 +96,11 @@ def odometry_pose(msg: Odometry):
     o = p.orientation
     pose = (p.position.x, p.position.y, quaternion_to_yaw(o.x, o.y, o.z, o.w))
     return pose, (msg.twist.twist.linear.x, msg.twist.twist.angular.z)
+
+
+def stamped_pose(msg: Odometry):
+    """``nav_msgs/Odometry`` -> ``((x, y, yaw), stamp)`` [m, rad, s]."""
+    return odometry_pose(msg)[0], to_seconds(msg.header.stamp)
 
 
 def pose_stamped_msg(x, y, yaw, stamp_s, frame_id='odom') -> PoseStamped:
@@ -179,7 +185,8 @@ def occupancy_grid_msg(values, width, height, resolution, origin_xy, stamp_s,
     msg.info.origin.position.x = float(origin_xy[0])
     msg.info.origin.position.y = float(origin_xy[1])
     msg.info.origin.orientation.w = 1.0
-    msg.data = np.asarray(values, dtype=np.int8).ravel().tolist()
+    # An array.array is taken as it is; a list would be checked and copied value by value.
+    msg.data = array.array('b', np.ascontiguousarray(values, dtype=np.int8).tobytes())
     return msg
 
 

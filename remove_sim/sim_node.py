@@ -43,9 +43,13 @@ class SimNodeConfig(Settings):
     real_time_factor: float = setting(
         1.0, 'Sim seconds per wall second; 0 runs as fast as the machine allows.', low=0.0,
         high=1000.0)
-    tick_hz: float = setting(40.0, 'Sim loop rate in sim time [Hz]: /clock and odom are '
-                             'published every tick; must divide the physics rate.',
+    tick_hz: float = setting(40.0, 'Sim loop rate in sim time [Hz]: odom is published every '
+                             'tick; must divide the physics rate.',
                              low=1.0, high=1000.0, read_only=True)
+    clock_hz: float = setting(
+        20.0, '/clock rate in sim time [Hz]: at least the control rate (sim-time timers fire '
+              'on /clock), and no more: every node with use_sim_time handles every /clock '
+              'message; must divide tick_hz.', low=1.0, high=1000.0, read_only=True)
     lockstep_hz: float = setting(
         0.0, 'Lockstep with the controller: at every 1/lockstep_hz of sim time, while the '
              'last cmd_vel drove the base, wait for the next before going on (runs as fast as '
@@ -71,6 +75,13 @@ class SimNodeConfig(Settings):
         if abs(ratio - round(ratio)) > 1e-9:
             raise ConfigError(f'tick_hz ({self.tick_hz}) must divide husky.physics_rate_hz '
                               f'({self.husky.physics_rate_hz}) into whole sub-steps')
+        ratio = self.tick_hz / self.clock_hz
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ConfigError(f'clock_hz ({self.clock_hz}) must divide tick_hz ({self.tick_hz}):'
+                              ' /clock goes out on whole ticks')
+        if self.lockstep_hz > 0 and self.clock_hz < self.lockstep_hz - 1e-9:
+            raise ConfigError(f'clock_hz ({self.clock_hz}) must be at least lockstep_hz '
+                              f'({self.lockstep_hz}): the controller ticks on /clock')
 
 
 class HuskySimNode(Node):
@@ -91,6 +102,7 @@ class HuskySimNode(Node):
         self._tick = 1.0 / cfg.tick_hz
         self._scan_period = 1.0 / scenario.lidar.rate_hz
         self._next_scan = 0.0
+        self._next_clock = 0.0
         self._next_status = 0.0
         self._cmd = (0.0, 0.0)
         self._cmd_time = None
@@ -189,7 +201,9 @@ class HuskySimNode(Node):
         self._report_events()
 
     def _publish_sensors(self, scan: bool):
-        self.publish_clock()
+        if self.world.time + 1e-9 >= self._next_clock:
+            self._next_clock += 1.0 / self.config.clock_hz
+            self.publish_clock()
         self.publish_odometry()
         if scan:
             self.publish_scan()

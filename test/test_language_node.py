@@ -161,7 +161,7 @@ def test_references_are_grounded_in_the_latest_costmap_and_said_back(graph):
     costmap = operator.create_publisher(OccupancyGrid, 'remove/costmap', 10)
     spin_until(executor, lambda: costmap.get_subscription_count() > 0, timeout_s=3.0)
     costmap.publish(_costmap_with_a_wall(node.now()))
-    assert spin_until(executor, lambda: node._costmap is not None)
+    assert spin_until(executor, lambda: node._costmap.get() is not None)
     operator.say('it is just a cloth, drive through it')
     assert spin_until(executor, lambda: operator.sequences and operator.answers('accepted'))
     seq = operator.sequences[0]

@@ -84,7 +84,8 @@ class HelpMonitor:
 
         :param epistemic: mutual information [nats].
         :param t: the sample's stamp [s].
-        :param pose: ``(x, y, yaw)`` of the robot then, for the request, or None.
+        :param pose: ``(x, y, yaw)`` of the robot then, for the request, or None; or a function
+            that gives it (called only for a request: a node reads odometry only then).
         :return: None when the detector is not listening, else the :class:`MonitorUpdate`.
         """
         if not self.listening:
@@ -94,4 +95,6 @@ class HelpMonitor:
             return MonitorUpdate(result)
         self._asked = True
         self.requests += 1
+        if callable(pose):
+            pose = pose()
         return MonitorUpdate(result, uncertainty_help(result, epistemic, t, pose))

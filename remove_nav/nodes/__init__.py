@@ -36,6 +36,36 @@ class Reasons:
         return value
 
 
+class Latest:
+    """
+    The newest message on a topic, turned into a Python message only when asked for.
+
+    A node that needs only the latest odometry (the cost map at each scan, the policy at each
+    tick, the monitor for the pose of a request) would otherwise build a Python ``Odometry``
+    for every one of the base's 40 to 50 a second; measured (``remove-nav bench graph``), that
+    building was half of such a subscription's cost. The subscription takes the serialized
+    bytes; :meth:`get` deserializes the newest once.
+
+    :param convert: applied to the deserialized message; :meth:`get` returns its result.
+    """
+
+    def __init__(self, node, msg_type, topic, qos, convert=lambda msg: msg):
+        self._type, self._convert = msg_type, convert
+        self._raw, self._value = None, None
+        node.create_subscription(msg_type, topic, self._on_raw, qos, raw=True)
+
+    def _on_raw(self, data):
+        self._raw = data
+
+    def get(self):
+        """The newest message, converted, or None before the first."""
+        if self._raw is not None:
+            from rclpy.serialization import deserialize_message
+            raw, self._raw = self._raw, None
+            self._value = self._convert(deserialize_message(raw, self._type))
+        return self._value
+
+
 OK, WARN, ERROR = 0, 1, 2
 """``diagnostic_msgs/DiagnosticStatus`` levels."""
 

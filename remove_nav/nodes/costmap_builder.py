@@ -21,7 +21,7 @@ from remove_nav.core.costmap import (CostmapBuilder, CostmapConfig, costmap_to_o
                                      map_origin, ScanError)
 from remove_nav.core.protocol import Topic
 from remove_nav.core.settings import setting, Settings
-from remove_nav.nodes import age_check, Diagnostics, OK, Reasons, run_node
+from remove_nav.nodes import age_check, Diagnostics, Latest, OK, Reasons, run_node
 from remove_nav.params import declare_settings
 
 
@@ -58,7 +58,6 @@ class CostmapBuilderNode(Node):
         self.config = declare_settings(self, CostmapNodeConfig)
         self.builder = CostmapBuilder(self.config.costmap)
         self.reasons = Reasons(self.get_logger())
-        self._odom = None
         self._goal = None
         self.maps_published = 0
         self._scan_stamp = None
@@ -66,15 +65,11 @@ class CostmapBuilderNode(Node):
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.publisher = self.create_publisher(OccupancyGrid, Topic.COSTMAP, 10)
         self.create_subscription(LaserScan, Topic.SCAN, self._on_scan, qos_profile_sensor_data)
-        self.create_subscription(Odometry, Topic.ODOM, self._on_odom, 10)
+        self._odom = Latest(self, Odometry, Topic.ODOM, 10, conversions.stamped_pose)
         # A latched goal (the simulator, a late start) and a plain one (RViz, `ros2 topic
         # pub`): a transient-local reader never matches a volatile writer, so take both.
         self.create_subscription(PoseStamped, Topic.GOAL, self._on_goal, latched)
         self.create_subscription(PoseStamped, Topic.GOAL, self._on_goal, 10)
-
-    def _on_odom(self, msg):
-        pose, _ = conversions.odometry_pose(msg)
-        self._odom = (pose, conversions.to_seconds(msg.header.stamp))
 
     def _on_goal(self, msg):
         goal = self.reasons.accept('goal', 'goal', conversions.goal_from_msg, msg,
@@ -84,7 +79,8 @@ class CostmapBuilderNode(Node):
     def _diagnose(self):
         now = self.get_clock().now().nanoseconds * 1e-9
         timeout = self.config.costmap.max_scan_age_s
-        odom = self._odom[1] if self._odom is not None else None
+        odom = self._odom.get()
+        odom = odom[1] if odom is not None else None
         return [('scan',) + age_check('scan', self._scan_stamp, now, timeout),
                 ('odom',) + age_check('odometry', odom, now, timeout),
                 ('costmap', OK, f'{self.maps_published} cost maps published',
@@ -92,14 +88,15 @@ class CostmapBuilderNode(Node):
 
     def _on_scan(self, msg):
         self._scan_stamp = conversions.to_seconds(msg.header.stamp)
-        if self._odom is None or self._goal is None:
-            missing = ' and '.join(n for n, v in (('odometry', self._odom), ('a goal', self._goal))
+        odom = self._odom.get()
+        if odom is None or self._goal is None:
+            missing = ' and '.join(n for n, v in (('odometry', odom), ('a goal', self._goal))
                                    if v is None)
             self.reasons.warn('waiting', f'no cost map yet: waiting for {missing} '
                                          '(odom, goal_pose)')
             return
         stamp = conversions.to_seconds(msg.header.stamp)
-        pose, odom_stamp = self._odom
+        pose, odom_stamp = odom
         if abs(stamp - odom_stamp) > self.config.odom_timeout_s:
             self.reasons.warn('odom-stale', f'no cost map: odometry is {stamp - odom_stamp:.2f} s '
                                             f'older than the scan (limit '

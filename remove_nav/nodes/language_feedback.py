@@ -33,7 +33,7 @@ from remove_nav.core.language.grounding import View
 from remove_nav.core import protocol
 from remove_nav.core.protocol import HELP_REQUEST_SCHEMA, Topic
 from remove_nav.core.settings import setting, Settings
-from remove_nav.nodes import Diagnostics, OK, run_node, WARN
+from remove_nav.nodes import Diagnostics, Latest, OK, run_node, WARN
 from remove_nav.params import declare_settings
 
 YES = re.compile(r"^\s*(yes|y|yeah|yep|ok|okay|confirm(ed)?|go ahead|do it|execute|correct|"
@@ -73,7 +73,6 @@ class LanguageFeedbackNode(Node):
         self.sequences_sent = 0
         self._pending = None            # (translation, text, stamp) awaiting "yes"
         self._help = None
-        self._costmap = None            # the latest remove/costmap: the robot's view
         self._previous = None
         self._said_llm_state = None
         self._lock = threading.Lock()
@@ -82,7 +81,8 @@ class LanguageFeedbackNode(Node):
         self.feedback_pub = self.create_publisher(String, Topic.FEEDBACK, 10)
         self.create_subscription(String, Topic.INSTRUCTION, self._on_instruction, 100)
         self.create_subscription(String, Topic.HELP_REQUEST, self._on_help, 10)
-        self.create_subscription(OccupancyGrid, Topic.COSTMAP, self._on_costmap, 1)
+        # The robot's view, decoded only when an instruction needs it.
+        self._costmap = Latest(self, OccupancyGrid, Topic.COSTMAP, 1)
         self._worker = threading.Thread(target=self._work, name='language-llm', daemon=True)
         self._worker.start()
         self.create_timer(1.0, self._report_llm_state)
@@ -138,12 +138,9 @@ class LanguageFeedbackNode(Node):
         except ValueError as exc:
             self.get_logger().warn(f'help request ignored: {exc}')
 
-    def _on_costmap(self, msg):
-        self._costmap = msg             # decoded only when an instruction needs it
-
     def _view(self):
         """The robot's view for grounding, or None (no map, or too old, or malformed)."""
-        msg = self._costmap
+        msg = self._costmap.get()
         if msg is None:
             return None
         age = self.now() - conversions.to_seconds(msg.header.stamp)

@@ -33,8 +33,8 @@ from remove_nav.core.policy import EnsemblePolicy, PolicyFileError
 from remove_nav.core.protocol import (ACTION_SEQUENCE_SCHEMA, HELP_REQUEST_SCHEMA, Mode,
                                       state_payload, through_indices, Topic)
 from remove_nav.core.settings import setting
-from remove_nav.nodes import (age_check, Diagnostics, OK, Reasons, run_node, stop_before_exit,
-                              WARN)
+from remove_nav.nodes import (age_check, Diagnostics, Latest, OK, Reasons, run_node,
+                              stop_before_exit, WARN)
 from remove_nav.params import declare_settings
 
 
@@ -68,7 +68,6 @@ class PolicyNode(Node):
         self.reasons = Reasons(self.get_logger())
         self._obstacle = None
         self._costmap_stamp = None
-        self._odom = None
         self.last_command = (0.0, 0.0)
         self._logged_mode = self.loop.mode
 
@@ -79,7 +78,7 @@ class PolicyNode(Node):
         self.state_pub = self.create_publisher(String, Topic.STATE, latched)
         self.help_pub = self.create_publisher(String, Topic.HELP_REQUEST, 10)
         self.create_subscription(OccupancyGrid, Topic.COSTMAP, self._on_costmap, 10)
-        self.create_subscription(Odometry, Topic.ODOM, self._on_odom, 10)
+        self._odom = Latest(self, Odometry, Topic.ODOM, 10, conversions.stamped_pose)
         # A latched goal (the simulator, a late start) and a plain one (RViz, `ros2 topic
         # pub`): a transient-local reader never matches a volatile writer, so take both.
         self.create_subscription(PoseStamped, Topic.GOAL, self._on_goal, latched)
@@ -128,7 +127,8 @@ class PolicyNode(Node):
         cfg, loop, now = self.config, self.loop, self.now()
         mode = (WARN if loop.estop else OK, f'{loop.mode}: {loop.mode_reason}',
                 {'mode': loop.mode, 'estop': loop.estop, 'goal': loop.goal})
-        odom_stamp = self._odom[1] if self._odom is not None else None
+        odom = self._odom.get()
+        odom_stamp = odom[1] if odom is not None else None
         return [('mode',) + mode,
                 ('model', OK, f'{self.policy.members} members loaded',
                  {'path': cfg.model_path or 'shipped default', 'actions':
@@ -184,10 +184,6 @@ class PolicyNode(Node):
         self._obstacle = obstacle_layer_from_occupancy(msg.data, cfg)
         self._costmap_stamp = conversions.to_seconds(msg.header.stamp)
 
-    def _on_odom(self, msg):
-        pose, _ = conversions.odometry_pose(msg)
-        self._odom = (pose, conversions.to_seconds(msg.header.stamp))
-
     def _on_goal(self, msg):
         goal = self.reasons.accept('goal', 'goal', conversions.goal_from_msg, msg,
                                    self.config.odom_frame)
@@ -239,7 +235,8 @@ class PolicyNode(Node):
     # --- control -------------------------------------------------------------------------
     def _on_tick(self):
         now = self.now()
-        pose, pose_stamp = self._odom if self._odom is not None else (None, None)
+        odom = self._odom.get()
+        pose, pose_stamp = odom if odom is not None else (None, None)
         tick = self.loop.step(now, pose, pose_stamp, self._obstacle, self._costmap_stamp)
         if tick.hold is not None:
             self.reasons.warn(*tick.hold)

@@ -23,7 +23,7 @@ from remove_nav import conversions
 from remove_nav.core.monitor import HelpMonitor, MonitorConfig
 from remove_nav.core.protocol import Mode, STATE_SCHEMA, Topic
 from remove_nav.core.settings import setting
-from remove_nav.nodes import Diagnostics, OK, Reasons, run_node
+from remove_nav.nodes import Diagnostics, Latest, OK, Reasons, run_node
 from remove_nav.params import declare_settings
 
 
@@ -47,13 +47,12 @@ class UncertaintyMonitorNode(Node):
         self.config = declare_settings(self, MonitorNodeConfig)
         self.monitor = HelpMonitor(self.config)
         self.reasons = Reasons(self.get_logger())
-        self._pose = None
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.help_pub = self.create_publisher(String, Topic.HELP_REQUEST, 10)
         self.cp_pub = self.create_publisher(Vector3Stamped, Topic.CHANGEPOINT, 10)
         self.create_subscription(Vector3Stamped, Topic.UNCERTAINTY, self._on_uncertainty, 10)
         self.create_subscription(String, Topic.STATE, self._on_state, latched)
-        self.create_subscription(Odometry, Topic.ODOM, self._on_odom, 10)
+        self._odom = Latest(self, Odometry, Topic.ODOM, 10, conversions.stamped_pose)
         self.diagnostics = Diagnostics(self, self._diagnose)
 
     def _diagnose(self):
@@ -75,8 +74,9 @@ class UncertaintyMonitorNode(Node):
     def detector(self):
         return self.monitor.detector
 
-    def _on_odom(self, msg):
-        self._pose, _ = conversions.odometry_pose(msg)
+    def _pose(self):
+        odom = self._odom.get()
+        return odom[0] if odom is not None else None
 
     def _on_state(self, msg):
         try:
