@@ -11,9 +11,9 @@ period.
 
 Reported per configuration: CPU as a fraction of one core and memory, the control rate while
 the policy drives, the p99 and worst gap between commands (the period is 50 ms), the latency
-from a scan's arrival to the next command, and the simulator's real-time factor; per node (the
-``processes`` run): CPU fraction and resident memory. The first ``--warm-up`` seconds (imports,
-model loading, discovery) are not measured.
+from a scan's arrival to its cost map and to the first command after that map, and the
+simulator's real-time factor; per node (the ``processes`` run): CPU fraction and resident
+memory. The first ``--warm-up`` seconds (imports, model loading, discovery) are not measured.
 """
 
 import argparse
@@ -34,27 +34,48 @@ TARGET_LOCKSTEP_RTF = 1.0
 
 
 class _GraphProbe(soak._Probe):
-    """The soak probe, plus scan-to-command latency and the simulator's clock."""
+    """
+    The soak probe, plus the latency from a scan to the first command that can have used it,
+    and the simulator's clock.
+
+    A scan is followed to its cost map (the same stamp); the first command after the map
+    arrived is the first tick that can have driven on it. (The first command after the scan
+    itself is usually the tick of the same instant, which still drives on the previous map.)
+    """
 
     def __init__(self, context):
         super().__init__(context)
         from std_msgs.msg import String
         from remove_nav.core.protocol import Topic
-        self._last_scan = None
-        self.latencies = []
-        self.sim_times = []                      # (wall, sim) pairs
+        self._scan_arrivals = {}                  # stamp -> arrival (monotonic)
+        self._map_of_scan = None                  # the latest map's scan arrival
+        self.map_latencies, self.latencies = [], []
+        self.sim_times = []                       # (wall, sim) pairs
         self.node.create_subscription(String, Topic.SIM_STATUS, self._status, 10)
+
+    @staticmethod
+    def _stamp(msg):
+        return msg.header.stamp.sec, msg.header.stamp.nanosec
 
     def _scan(self, msg):
         super()._scan(msg)
         if self.measuring:
-            self._last_scan = time.monotonic()
+            self._scan_arrivals[self._stamp(msg)] = time.monotonic()
+            if len(self._scan_arrivals) > 50:
+                del self._scan_arrivals[next(iter(self._scan_arrivals))]
+
+    def _map(self, msg):
+        super()._map(msg)
+        arrived = self._scan_arrivals.pop(self._stamp(msg), None)
+        if arrived is not None:
+            self.map_latencies.append((time.monotonic() - arrived) * 1000.0)
+            self._map_of_scan = arrived
 
     def _cmd(self, msg):
         super()._cmd(msg)
-        if self._last_scan is not None and self.measuring:
-            self.latencies.append((time.monotonic() - self._last_scan) * 1000.0)
-            self._last_scan = None
+        if self._map_of_scan is not None and self.measuring:
+            self.latencies.append((time.monotonic() - self._map_of_scan) * 1000.0)
+            self._map_of_scan = None
 
     def _status(self, msg):
         if self.measuring:
@@ -99,7 +120,7 @@ def _measure(procs, seconds, warm_up, label):
         probe.node.destroy_node()
         rclpy.try_shutdown(context=context)
     gaps = probe.gaps_ms()
-    lat = np.array(probe.latencies)
+    lat, map_lat = np.array(probe.latencies), np.array(probe.map_latencies)
     driving = gaps.size + 1 if gaps.size else 0
     figures = {
         'cpu_fraction': round(sum(cpu.values()), 3),
@@ -110,6 +131,8 @@ def _measure(procs, seconds, warm_up, label):
         'gap_worst_ms': round(float(gaps.max()), 1) if gaps.size else None,
         'scan_to_command_ms_median': round(float(np.median(lat)), 1) if lat.size else None,
         'scan_to_command_ms_p99': round(float(np.percentile(lat, 99)), 1) if lat.size else None,
+        'scan_to_costmap_ms_median': round(float(np.median(map_lat)), 1) if map_lat.size
+        else None,
         'real_time_factor': None if probe.real_time_factor() is None
         else round(probe.real_time_factor(), 3),
         'seconds': round(wall, 1),

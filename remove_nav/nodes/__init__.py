@@ -36,32 +36,70 @@ class Reasons:
         return value
 
 
+class Readers:
+    """
+    Topics a node reads only when it needs the newest message, not on every one.
+
+    The cost map wants the pose at each scan (10 Hz), the policy at each tick (20 Hz), the
+    monitor only for a request, but the base sends odometry at 40 to 50 Hz; a subscription's
+    callback costs its node about 0.3 ms of CPU per message here, deserialization half of it.
+    These subscriptions belong to a hidden node of the same process (``_<node>_latest``,
+    hidden from ``ros2 node list`` by its leading underscore; no parameters, no rosout, no
+    clock) that no executor spins: DDS keeps the newest message in the reader (depth 1), and
+    :meth:`Latest.get` takes and deserializes it when asked. ``remove-nav bench graph``: the
+    RE-MOVE nodes 0.152-0.16 of a core with callbacks taking the raw bytes, 0.131 with this
+    (README). The topic is resolved by the owning node, so its remappings apply.
+    """
+
+    def __init__(self, node):
+        from rclpy.node import Node
+        from rclpy.parameter import Parameter
+        self.owner = node
+        self.node = Node(f'_{node.get_name()}_latest', namespace=node.get_namespace(),
+                         context=node.context, enable_rosout=False,
+                         start_parameter_services=False,
+                         parameter_overrides=[Parameter('use_sim_time', value=False)])
+
+    def latest(self, msg_type, topic, qos, convert=lambda msg: msg, before=None) -> 'Latest':
+        """
+        The newest message on ``topic`` (``qos``'s depth becomes 1), on demand.
+
+        :param convert: applied to each message taken; :meth:`Latest.get` returns its result.
+        :param before: what :meth:`Latest.get` returns before the first message.
+        """
+        from rclpy.qos import QoSProfile
+        if not isinstance(qos, QoSProfile):
+            qos = QoSProfile(depth=qos)
+        qos = QoSProfile(depth=1, reliability=qos.reliability, durability=qos.durability)
+        sub = self.node.create_subscription(msg_type, self.owner.resolve_topic_name(topic),
+                                            _never_called, qos, raw=True)
+        return Latest(sub, msg_type, convert, before)
+
+    def destroy(self):
+        self.node.destroy_node()
+
+
+def _never_called(_):
+    raise AssertionError('a Readers subscription is taken from, never spun')
+
+
 class Latest:
-    """
-    The newest message on a topic, turned into a Python message only when asked for.
+    """The newest message of one :class:`Readers` topic, converted, on demand."""
 
-    A node that needs only the latest odometry (the cost map at each scan, the policy at each
-    tick, the monitor for the pose of a request) would otherwise build a Python ``Odometry``
-    for every one of the base's 40 to 50 a second; measured (``remove-nav bench graph``), that
-    building was half of such a subscription's cost. The subscription takes the serialized
-    bytes; :meth:`get` deserializes the newest once.
-
-    :param convert: applied to the deserialized message; :meth:`get` returns its result.
-    """
-
-    def __init__(self, node, msg_type, topic, qos, convert=lambda msg: msg):
-        self._type, self._convert = msg_type, convert
-        self._raw, self._value = None, None
-        node.create_subscription(msg_type, topic, self._on_raw, qos, raw=True)
-
-    def _on_raw(self, data):
-        self._raw = data
+    def __init__(self, subscription, msg_type, convert, before=None):
+        self._sub, self._type, self._convert = subscription, msg_type, convert
+        self._value = before
 
     def get(self):
-        """The newest message, converted, or None before the first."""
-        if self._raw is not None:
+        """The newest message, converted (the same as last time when none came since)."""
+        raw = None
+        while True:
+            taken = self._sub.handle.take_message(self._type, True)
+            if taken is None:
+                break
+            raw = taken[0]
+        if raw is not None:
             from rclpy.serialization import deserialize_message
-            raw, self._raw = self._raw, None
             self._value = self._convert(deserialize_message(raw, self._type))
         return self._value
 

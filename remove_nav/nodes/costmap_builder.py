@@ -21,7 +21,7 @@ from remove_nav.core.costmap import (CostmapBuilder, CostmapConfig, costmap_to_o
                                      map_origin, ScanError)
 from remove_nav.core.protocol import Topic
 from remove_nav.core.settings import setting, Settings
-from remove_nav.nodes import age_check, Diagnostics, Latest, OK, Reasons, run_node
+from remove_nav.nodes import age_check, Diagnostics, OK, Readers, Reasons, run_node
 from remove_nav.params import declare_settings
 
 
@@ -65,7 +65,8 @@ class CostmapBuilderNode(Node):
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.publisher = self.create_publisher(OccupancyGrid, Topic.COSTMAP, 10)
         self.create_subscription(LaserScan, Topic.SCAN, self._on_scan, qos_profile_sensor_data)
-        self._odom = Latest(self, Odometry, Topic.ODOM, 10, conversions.stamped_pose)
+        self.readers = Readers(self)
+        self._odom = self.readers.latest(Odometry, Topic.ODOM, 10, conversions.stamped_pose)
         # A latched goal (the simulator, a late start) and a plain one (RViz, `ros2 topic
         # pub`): a transient-local reader never matches a volatile writer, so take both.
         self.create_subscription(PoseStamped, Topic.GOAL, self._on_goal, latched)
@@ -116,6 +117,10 @@ class CostmapBuilderNode(Node):
             costmap_to_occupancy_values(grid, cfg), cfg.size_cells, cfg.size_cells,
             cfg.resolution, map_origin(cfg), stamp, self.config.base_frame))
         self.maps_published += 1
+
+    def destroy_node(self):
+        self.readers.destroy()
+        super().destroy_node()
 
 
 def main(args=None):

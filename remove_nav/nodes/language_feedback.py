@@ -33,7 +33,7 @@ from remove_nav.core.language.grounding import View
 from remove_nav.core import protocol
 from remove_nav.core.protocol import HELP_REQUEST_SCHEMA, Topic
 from remove_nav.core.settings import setting, Settings
-from remove_nav.nodes import Diagnostics, Latest, OK, run_node, WARN
+from remove_nav.nodes import Diagnostics, OK, Readers, run_node, WARN
 from remove_nav.params import declare_settings
 
 YES = re.compile(r"^\s*(yes|y|yeah|yep|ok|okay|confirm(ed)?|go ahead|do it|execute|correct|"
@@ -82,7 +82,8 @@ class LanguageFeedbackNode(Node):
         self.create_subscription(String, Topic.INSTRUCTION, self._on_instruction, 100)
         self.create_subscription(String, Topic.HELP_REQUEST, self._on_help, 10)
         # The robot's view, decoded only when an instruction needs it.
-        self._costmap = Latest(self, OccupancyGrid, Topic.COSTMAP, 1)
+        self.readers = Readers(self)
+        self._costmap = self.readers.latest(OccupancyGrid, Topic.COSTMAP, 1)
         self._worker = threading.Thread(target=self._work, name='language-llm', daemon=True)
         self._worker.start()
         self.create_timer(1.0, self._report_llm_state)
@@ -240,6 +241,7 @@ class LanguageFeedbackNode(Node):
                 except queue.Empty:
                     pass
         self.translator.close()
+        self.readers.destroy()
         super().destroy_node()
 
 

@@ -33,7 +33,7 @@ from remove_nav.core.policy import EnsemblePolicy, PolicyFileError
 from remove_nav.core.protocol import (ACTION_SEQUENCE_SCHEMA, HELP_REQUEST_SCHEMA, Mode,
                                       state_payload, through_indices, Topic)
 from remove_nav.core.settings import setting
-from remove_nav.nodes import (age_check, Diagnostics, Latest, OK, Reasons, run_node,
+from remove_nav.nodes import (age_check, Diagnostics, OK, Readers, Reasons, run_node,
                               stop_before_exit, WARN)
 from remove_nav.params import declare_settings
 
@@ -66,8 +66,6 @@ class PolicyNode(Node):
         self.loop = RemoveLoop(HuskyEmbodiment(policy, cfg), cfg)
         self.costmap_config = self.loop.body.costmap
         self.reasons = Reasons(self.get_logger())
-        self._obstacle = None
-        self._costmap_stamp = None
         self.last_command = (0.0, 0.0)
         self._logged_mode = self.loop.mode
 
@@ -77,8 +75,11 @@ class PolicyNode(Node):
         self.uncertainty_pub = self.create_publisher(Vector3Stamped, Topic.UNCERTAINTY, 10)
         self.state_pub = self.create_publisher(String, Topic.STATE, latched)
         self.help_pub = self.create_publisher(String, Topic.HELP_REQUEST, 10)
-        self.create_subscription(OccupancyGrid, Topic.COSTMAP, self._on_costmap, 10)
-        self._odom = Latest(self, Odometry, Topic.ODOM, 10, conversions.stamped_pose)
+        self.readers = Readers(self)
+        self._odom = self.readers.latest(Odometry, Topic.ODOM, 10, conversions.stamped_pose)
+        # The newest map, decoded at the tick that first uses it.
+        self._costmap = self.readers.latest(OccupancyGrid, Topic.COSTMAP, 10,
+                                            self._decode_costmap, before=(None, None))
         # A latched goal (the simulator, a late start) and a plain one (RViz, `ros2 topic
         # pub`): a transient-local reader never matches a volatile writer, so take both.
         self.create_subscription(PoseStamped, Topic.GOAL, self._on_goal, latched)
@@ -134,7 +135,7 @@ class PolicyNode(Node):
                  {'path': cfg.model_path or 'shipped default', 'actions':
                   len(self.policy.action_set)}),
                 ('odom',) + age_check('odometry', odom_stamp, now, cfg.odom_timeout_s),
-                ('costmap',) + age_check('cost map', self._costmap_stamp, now,
+                ('costmap',) + age_check('cost map', self._costmap.get()[1], now,
                                          cfg.costmap_timeout_s)]
 
     def now(self) -> float:
@@ -169,7 +170,8 @@ class PolicyNode(Node):
                                                       self.now(), self.config.base_frame))
 
     # --- inputs --------------------------------------------------------------------------
-    def _on_costmap(self, msg):
+    def _decode_costmap(self, msg):
+        """``(obstacle layer, stamp)`` of a ``remove/costmap``; (None, None) when unusable."""
         cfg = self.costmap_config
         info = msg.info
         if (info.width, info.height) != (cfg.size_cells, cfg.size_cells) or \
@@ -179,10 +181,10 @@ class PolicyNode(Node):
                 f'{info.resolution:.4g} m, but the policy was trained on {cfg.size_cells} x '
                 f'{cfg.size_cells} of {cfg.resolution:.4g} m; set costmap_builder\'s costmap.* '
                 f'parameters to the policy\'s (its manifest lists them)'))
-            return
+            return None, None
         self.reasons.clear('costmap-shape')
-        self._obstacle = obstacle_layer_from_occupancy(msg.data, cfg)
-        self._costmap_stamp = conversions.to_seconds(msg.header.stamp)
+        return (obstacle_layer_from_occupancy(msg.data, cfg),
+                conversions.to_seconds(msg.header.stamp))
 
     def _on_goal(self, msg):
         goal = self.reasons.accept('goal', 'goal', conversions.goal_from_msg, msg,
@@ -237,7 +239,8 @@ class PolicyNode(Node):
         now = self.now()
         odom = self._odom.get()
         pose, pose_stamp = odom if odom is not None else (None, None)
-        tick = self.loop.step(now, pose, pose_stamp, self._obstacle, self._costmap_stamp)
+        obstacle, obstacle_stamp = self._costmap.get()
+        tick = self.loop.step(now, pose, pose_stamp, obstacle, obstacle_stamp)
         if tick.hold is not None:
             self.reasons.warn(*tick.hold)
         else:
@@ -257,6 +260,7 @@ class PolicyNode(Node):
 
     def destroy_node(self):
         stop_before_exit(self, self.cmd_pub, lambda: self._send(self.loop.body.zero))
+        self.readers.destroy()
         super().destroy_node()
 
 

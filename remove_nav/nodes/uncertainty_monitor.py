@@ -23,7 +23,7 @@ from remove_nav import conversions
 from remove_nav.core.monitor import HelpMonitor, MonitorConfig
 from remove_nav.core.protocol import Mode, STATE_SCHEMA, Topic
 from remove_nav.core.settings import setting
-from remove_nav.nodes import Diagnostics, Latest, OK, Reasons, run_node
+from remove_nav.nodes import Diagnostics, OK, Readers, Reasons, run_node
 from remove_nav.params import declare_settings
 
 
@@ -52,7 +52,8 @@ class UncertaintyMonitorNode(Node):
         self.cp_pub = self.create_publisher(Vector3Stamped, Topic.CHANGEPOINT, 10)
         self.create_subscription(Vector3Stamped, Topic.UNCERTAINTY, self._on_uncertainty, 10)
         self.create_subscription(String, Topic.STATE, self._on_state, latched)
-        self._odom = Latest(self, Odometry, Topic.ODOM, 10, conversions.stamped_pose)
+        self.readers = Readers(self)
+        self._odom = self.readers.latest(Odometry, Topic.ODOM, 10, conversions.stamped_pose)
         self.diagnostics = Diagnostics(self, self._diagnose)
 
     def _diagnose(self):
@@ -111,6 +112,10 @@ class UncertaintyMonitorNode(Node):
         if update.request is not None:
             self.get_logger().info(f'help requested: {update.request["message"]}')
             self.help_pub.publish(conversions.json_msg(update.request))
+
+    def destroy_node(self):
+        self.readers.destroy()
+        super().destroy_node()
 
 
 def main(args=None):
