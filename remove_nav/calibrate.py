@@ -14,6 +14,8 @@ import sys
 
 import numpy as np
 
+from remove_nav.core.monitor import CALIBRATED
+
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
@@ -26,8 +28,10 @@ def main(argv=None) -> int:
     parser.add_argument('--target-rate', type=float, default=2e-4,
                         help='false requests per control step allowed (upper 90 %% bound; '
                              'default 2e-4: one per 250 s at 20 Hz)')
-    parser.add_argument('--eps-min', type=float, default=0.05,
-                        help='absolute noise floor of the log transform [nats] (default 0.05)')
+    parser.add_argument('--eps-min', type=float, default=CALIBRATED.eps_min,
+                        help='absolute noise floor of the log transform [nats] (default '
+                             f'{CALIBRATED.eps_min:g}, the shipped calibration\'s: with 0.05 '
+                             'or 0.1 no threshold kept the shipped policy\'s runs quiet)')
     args = parser.parse_args(argv)
     from tqdm import tqdm
     from remove_nav.core.changepoint import ChangepointConfig, OnlineChangepointDetector
@@ -50,7 +54,7 @@ def main(argv=None) -> int:
                               config=config).threshold
     except ConfigError as exc:
         print(f'remove-nav calibrate: {exc}', file=sys.stderr)
-        return 1
+        return 2
     # The calibration gives the lowest safe threshold; 0.8 is kept when it is higher, so
     # unseen data has a margin.
     config = dataclasses.replace(config, threshold=max(threshold, 0.8))

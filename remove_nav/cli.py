@@ -95,7 +95,7 @@ def user_error(exc: BaseException) -> bool:
 def _run_command(args, rest):
     module = importlib.import_module(COMMANDS[args.command][0])
     try:
-        return module.main(rest or None)
+        return module.main(rest)
     except Exception as exc:  # noqa: B902 - sorted into mistakes and bugs right here
         if not user_error(exc):
             raise

@@ -1,6 +1,9 @@
 """`remove-nav demo`: the live graph end to end, its run folder, and its bag replayed."""
 
 import json
+import pathlib
+import subprocess
+import sys
 
 import pytest
 
@@ -80,3 +83,17 @@ def test_three_robots_one_person_every_goal_and_no_answer_to_the_wrong_robot(tmp
     assert 0.0 < op['busy_fraction'] < 1.0
     # Someone had to wait for another robot's answer: the person is one.
     assert max(w for r in fleet['robots'].values() for w in r['waited_s']) > 1.5
+
+
+def test_make_demo_as_typed_ends_with_the_summary_and_no_traceback(tmp_path):
+    # Exactly `make demo`: no options at all (the command's own name once reached its
+    # parser and it refused to start), the language model loaded, the default run folder.
+    done = subprocess.run([str(pathlib.Path(sys.executable).parent / 'remove-nav'), 'demo'],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    output = done.stdout + done.stderr
+    assert done.returncode == 0, output[-3000:]
+    assert 'Traceback' not in output
+    summary = done.stdout[done.stdout.rindex('\nsummary\n'):]
+    assert 'outcome               goal reached' in summary
+    run_folder = summary.split('run folder')[1].split()[0]
+    assert (tmp_path / run_folder / 'report.md').is_file()

@@ -67,3 +67,11 @@ def test_nodes_with_a_bad_parameter_file_or_value(tmp_path):
                           str(out_of_range)])
     assert rc == 2 and 'Traceback' not in err, err
     assert any('cannot start' in line and 'costmap.resolution' in line for line in said), said
+
+
+def test_a_command_with_no_options_reads_none_but_its_own():
+    # `remove-nav translate` alone: its parser must see an empty command line, not the word
+    # "translate" again (every command given no options at all once refused to start).
+    rc, said, err = _remove_nav('translate')
+    assert rc == 2 and 'unrecognized arguments' not in err, err
+    assert 'required: text' in said[-1]
