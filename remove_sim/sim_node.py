@@ -49,7 +49,8 @@ class SimNodeConfig(Settings):
     clock_hz: float = setting(
         20.0, '/clock rate in sim time [Hz]: at least the control rate (sim-time timers fire '
               'on /clock), and no more: every node with use_sim_time handles every /clock '
-              'message; must divide tick_hz.', low=1.0, high=1000.0, read_only=True)
+              'message; must divide tick_hz. (The in-process lockstep driver publishes it '
+              'once per control period.)', low=1.0, high=1000.0, read_only=True)
     lockstep_hz: float = setting(
         0.0, 'Lockstep with the controller: at every 1/lockstep_hz of sim time, while the '
              'last cmd_vel drove the base, wait for the next before going on (runs as fast as '
@@ -79,9 +80,10 @@ class SimNodeConfig(Settings):
         if abs(ratio - round(ratio)) > 1e-9:
             raise ConfigError(f'clock_hz ({self.clock_hz}) must divide tick_hz ({self.tick_hz}):'
                               ' /clock goes out on whole ticks')
-        if self.lockstep_hz > 0 and self.clock_hz < self.lockstep_hz - 1e-9:
-            raise ConfigError(f'clock_hz ({self.clock_hz}) must be at least lockstep_hz '
-                              f'({self.lockstep_hz}): the controller ticks on /clock')
+        ratio = self.clock_hz / self.lockstep_hz if self.lockstep_hz > 0 else 1.0
+        if abs(ratio - round(ratio)) > 1e-9 or ratio < 1.0 - 1e-9:
+            raise ConfigError(f'lockstep_hz ({self.lockstep_hz}) must divide clock_hz '
+                              f'({self.clock_hz}): the controller ticks on /clock')
 
 
 class HuskySimNode(Node):

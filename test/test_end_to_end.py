@@ -129,24 +129,29 @@ def test_help_request_instruction_steps_goal(tmp_path):
 
 
 def test_killing_the_policy_stops_the_base(tmp_path):
+    from geometry_msgs.msg import TwistStamped
     from nav_msgs.msg import Odometry
     # Obstacle-free, a goal 19.8 m away: the policy drives on for long enough to be seen
     # driving, however late this process discovers the others.
     with ros_context() as context, \
             graph(tmp_path, scenario='train', seed=8, operator=False) as procs:
         watcher = Watcher(context=context)
-        odom = []
+        odom, cmds = [], []
         watcher.create_subscription(Odometry, 'odom', odom.append, 50)
+        watcher.create_subscription(TwistStamped, 'cmd_vel', cmds.append, 50)
         with executor_with(context, watcher) as executor:
-            assert spin_until(executor, lambda: odom and odom[-1].twist.twist.linear.x > 0.3,
+            assert spin_until(executor, lambda: cmds and odom and
+                              odom[-1].twist.twist.linear.x > 0.3,
                               timeout_s=60), 'the robot never drove'
             procs['policy'].kill()
-            t_kill = odom[-1].header.stamp.sec + odom[-1].header.stamp.nanosec * 1e-9
             # In lockstep the simulator waits 1 s (wall) for the next command, then runs free;
             # its 0.5 s (sim) command timeout then holds zero velocity.
             assert spin_until(executor, lambda: odom[-1].twist.twist.linear.x == 0.0,
                               timeout_s=30)
             t_stop = odom[-1].header.stamp.sec + odom[-1].header.stamp.nanosec * 1e-9
+            # From the policy's last command (this process may read odometry late, so the
+            # odometry in hand at the kill can be a second behind the simulator).
+            t_kill = cmds[-1].header.stamp.sec + cmds[-1].header.stamp.nanosec * 1e-9
             # Timeout, then braking from at most the top speed, 1 m/s, at 1 m/s^2.
             assert t_stop - t_kill <= 0.5 + 1.0 / 1.0 + 0.1
             x = odom[-1].pose.pose.position.x
@@ -181,8 +186,11 @@ def test_garbage_on_every_topic_crashes_nothing_and_moves_nothing(tmp_path):
             rejected = [f for f in watcher.feedback if f.get('status') == 'rejected']
             assert len(rejected) >= 50 and all(f['message'] for f in rejected)
             pose = watcher.status['pose']
-            assert (pose['x'], pose['y']) == pytest.approx((held['x'], held['y']), abs=0.02)
             logs = (tmp_path / 'policy.log').read_text()
+            # (It moved once in many runs, not reproduced since: say what the robot did.)
+            assert (pose['x'], pose['y']) == pytest.approx((held['x'], held['y']), abs=0.02), (
+                f'held {held}, now {pose}; modes {[s.get("mode") for s in watcher.states]}; '
+                f'policy log: {logs[-3000:]}')
             assert 'ignored' in logs      # every bad message gets a logged reason
 
 

@@ -178,6 +178,31 @@ def test_obstacle_in_the_path_stops_and_latches(loop):
     assert spin_until(executor, lambda: robot.cmds[-1].twist.linear.x > 0.0, every=robot.tick)
 
 
+def test_a_cost_map_that_cannot_be_used_is_ignored_and_the_last_good_one_guards(loop):
+    node, robot, executor = loop
+    robot.goal_pub.publish(conversions.pose_stamped_msg(10.0, 0.0, 0.0, robot.now()))
+    assert spin_until(executor, lambda: robot.cmds and robot.cmds[-1].twist.linear.x > 0.3,
+                      every=robot.tick)
+    size = CFG.size_cells
+    wrong_size = conversions.occupancy_grid_msg(np.zeros(100, np.int8), 10, 10, CFG.resolution,
+                                                map_origin(CFG), robot.now())
+    too_short = conversions.occupancy_grid_msg(np.zeros(size * size - 7, np.int8), size, size,
+                                               CFG.resolution, map_origin(CFG), robot.now())
+    bad = iter([wrong_size, too_short] * 100)
+
+    def bad_maps_only():
+        robot.tick(send_map=False)
+        robot.map_pub.publish(next(bad))
+    # Well within the cost map timeout: the last good map still counts, the robot drives on.
+    n = len(robot.cmds)
+    spin_until(executor, lambda: False, timeout_s=0.2, every=bad_maps_only)
+    assert len(robot.cmds) > n and robot.cmds[-1].twist.linear.x > 0.3
+    # Nothing good for longer than the timeout: stale, zero velocity; the node is still there.
+    assert spin_until(executor, lambda: robot.cmds[-1].twist.linear.x == 0.0,
+                      every=bad_maps_only, timeout_s=node.config.costmap_timeout_s + 1.0)
+    assert spin_until(executor, lambda: robot.cmds[-1].twist.linear.x > 0.3, every=robot.tick)
+
+
 def test_malformed_messages_are_ignored_and_nothing_moves(loop):
     node, robot, executor = loop
     for text in ('{not json', '[]', '{"schema": "other"}',

@@ -62,3 +62,22 @@ def test_the_owners_remapping_and_namespace_apply(context):
         assert ('_owner_latest', '/robot1') in base.get_node_names_and_namespaces()
     readers.destroy()
     owner.destroy_node()
+
+
+def test_a_launch_file_s_node_name_is_not_given_to_the_reader():
+    # launch_ros names a node with a global `-r __node:=...`; the reader must not take it too.
+    import rclpy
+    from rclpy.context import Context
+    context = Context()
+    rclpy.init(context=context, args=['--ros-args', '-r', '__node:=front_policy'])
+    try:
+        owner = Node('policy', context=context)
+        readers = Readers(owner)
+        readers.latest(Odometry, 'odom', 10)
+        names = [n for n, _ in owner.get_node_names_and_namespaces()]
+        assert owner.get_name() == 'front_policy'
+        assert names.count('front_policy') == 1 and '_front_policy_latest' in names
+        readers.destroy()
+        owner.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)

@@ -4,6 +4,7 @@ import json
 
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
+import numpy as np
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -73,6 +74,24 @@ def test_publishes_scan_odom_clock_and_latched_goal(sim_graph):
     # Scans arrive at the LiDAR's 10 Hz in sim time.
     stamps = [conversions.to_seconds(s.header.stamp) for s in probe.scans[-3:]]
     assert stamps[2] - stamps[1] == pytest.approx(0.1, abs=0.026)
+    # Odometry every 40 Hz tick; /clock at the 20 Hz control rate (each sim-time node handles
+    # every /clock message), on the ticks of the control instants.
+    odom = [conversions.to_seconds(o.header.stamp) for o in probe.odoms[-10:]]
+    clock = [conversions.to_seconds(c.clock) for c in probe.clocks[-10:]]
+    assert np.diff(odom) == pytest.approx(0.025, abs=1e-6)
+    assert np.diff(clock) == pytest.approx(0.05, abs=1e-6)
+    periods = np.array(clock) / 0.05
+    assert periods == pytest.approx(np.round(periods), abs=1e-6)
+
+
+@pytest.mark.parametrize('rates, wrong', [({'tick_hz': 40.0, 'clock_hz': 15.0}, 'divide tick_hz'),
+                                          ({'clock_hz': 20.0, 'lockstep_hz': 15.0},
+                                           'divide clock_hz')])
+def test_a_clock_rate_that_does_not_fit_is_refused_with_the_reason(rates, wrong):
+    from remove_nav.core.settings import ConfigError
+    from remove_sim.sim_node import SimNodeConfig
+    with pytest.raises(ConfigError, match=wrong):
+        SimNodeConfig(**rates).check()
 
 
 @pytest.mark.parametrize('sim_graph', [2.0], indirect=True)

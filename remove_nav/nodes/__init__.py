@@ -44,21 +44,26 @@ class Readers:
     monitor only for a request, but the base sends odometry at 40 to 50 Hz; a subscription's
     callback costs its node about 0.3 ms of CPU per message here, deserialization half of it.
     These subscriptions belong to a hidden node of the same process (``_<node>_latest``,
-    hidden from ``ros2 node list`` by its leading underscore; no parameters, no rosout, no
-    clock) that no executor spins: DDS keeps the newest message in the reader (depth 1), and
-    :meth:`Latest.get` takes and deserializes it when asked. ``remove-nav bench graph``: the
-    RE-MOVE nodes 0.152-0.16 of a core with callbacks taking the raw bytes, 0.131 with this
-    (README). The topic is resolved by the owning node, so its remappings apply.
+    hidden from ``ros2 node list`` by its leading underscore; no parameter or type services,
+    no rosout, no clock) that no executor spins: DDS keeps the newest message in the reader
+    (depth 1), and :meth:`Latest.get` takes and deserializes it when asked. ``remove-nav bench
+    graph``: the RE-MOVE nodes 0.14-0.16 of a core with callbacks taking the raw bytes,
+    0.133-0.145 with this (README). The topic is resolved by the owning node, so its
+    remappings apply.
     """
 
     def __init__(self, node):
         from rclpy.node import Node
         from rclpy.parameter import Parameter
         self.owner = node
+        # Not the process's global arguments: a launch file's `-r __node:=name` would give
+        # it the owner's name; the owner resolves (and remaps) the topics.
         self.node = Node(f'_{node.get_name()}_latest', namespace=node.get_namespace(),
                          context=node.context, enable_rosout=False,
-                         start_parameter_services=False,
-                         parameter_overrides=[Parameter('use_sim_time', value=False)])
+                         start_parameter_services=False, use_global_arguments=False,
+                         parameter_overrides=[
+                             Parameter('use_sim_time', value=False),
+                             Parameter('start_type_description_service', value=False)])
 
     def latest(self, msg_type, topic, qos, convert=lambda msg: msg, before=None) -> 'Latest':
         """
@@ -86,6 +91,9 @@ def _never_called(_):
 class Latest:
     """The newest message of one :class:`Readers` topic, converted, on demand."""
 
+    KEEP = object()
+    """What a ``convert`` returns for a message that cannot be used: the value stays."""
+
     def __init__(self, subscription, msg_type, convert, before=None):
         self._sub, self._type, self._convert = subscription, msg_type, convert
         self._value = before
@@ -100,7 +108,9 @@ class Latest:
             raw = taken[0]
         if raw is not None:
             from rclpy.serialization import deserialize_message
-            self._value = self._convert(deserialize_message(raw, self._type))
+            value = self._convert(deserialize_message(raw, self._type))
+            if value is not Latest.KEEP:
+                self._value = value
         return self._value
 
 

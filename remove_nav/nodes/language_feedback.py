@@ -240,9 +240,11 @@ class LanguageFeedbackNode(Node):
                     self._queue.get_nowait()
                 except queue.Empty:
                     pass
-        self.translator.close()
-        self.readers.destroy()
-        super().destroy_node()
+        try:
+            self.translator.close()
+        finally:
+            self.readers.destroy()
+            super().destroy_node()
 
 
 def main(args=None):

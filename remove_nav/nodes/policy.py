@@ -33,7 +33,7 @@ from remove_nav.core.policy import EnsemblePolicy, PolicyFileError
 from remove_nav.core.protocol import (ACTION_SEQUENCE_SCHEMA, HELP_REQUEST_SCHEMA, Mode,
                                       state_payload, through_indices, Topic)
 from remove_nav.core.settings import setting
-from remove_nav.nodes import (age_check, Diagnostics, OK, Readers, Reasons, run_node,
+from remove_nav.nodes import (age_check, Diagnostics, Latest, OK, Readers, Reasons, run_node,
                               stop_before_exit, WARN)
 from remove_nav.params import declare_settings
 
@@ -171,7 +171,10 @@ class PolicyNode(Node):
 
     # --- inputs --------------------------------------------------------------------------
     def _decode_costmap(self, msg):
-        """``(obstacle layer, stamp)`` of a ``remove/costmap``; (None, None) when unusable."""
+        """
+        ``(obstacle layer, stamp)`` of a ``remove/costmap``; ``Latest.KEEP`` for one that
+        cannot be used (said once): the last good map guards until it is stale.
+        """
         cfg = self.costmap_config
         info = msg.info
         if (info.width, info.height) != (cfg.size_cells, cfg.size_cells) or \
@@ -181,10 +184,13 @@ class PolicyNode(Node):
                 f'{info.resolution:.4g} m, but the policy was trained on {cfg.size_cells} x '
                 f'{cfg.size_cells} of {cfg.resolution:.4g} m; set costmap_builder\'s costmap.* '
                 f'parameters to the policy\'s (its manifest lists them)'))
-            return None, None
+            return Latest.KEEP
         self.reasons.clear('costmap-shape')
-        return (obstacle_layer_from_occupancy(msg.data, cfg),
-                conversions.to_seconds(msg.header.stamp))
+        layer = self.reasons.accept('costmap-data', 'cost map', obstacle_layer_from_occupancy,
+                                    msg.data, cfg)
+        if layer is None:
+            return Latest.KEEP
+        return layer, conversions.to_seconds(msg.header.stamp)
 
     def _on_goal(self, msg):
         goal = self.reasons.accept('goal', 'goal', conversions.goal_from_msg, msg,

@@ -15,6 +15,9 @@
 # - "as many times as the first move" counts the first move said; "as many times as before" the
 #   one just before; "as many times as you went up" every move up so far.
 # - "right the same" after a move is the same number of cells; "then the same" alone repeats.
+# - "once more" / "one more time" / "twice more" after a move said with a count ("left three
+#   times") adds to the count (left 4); after a distance ("up 3") or several moves it repeats
+#   the clause, as "again" and "do it again" always do.
 action_set: grid
 cases:
   # Alternation and interleaving.
@@ -120,6 +123,14 @@ cases:
     steps: [[left, 4]]
   - text: go right 3 times, do it again
     steps: [[right, 6]]
+  - text: go left thrice and once more
+    steps: [[left, 4]]
+  - text: go up 3 times, then one more time
+    steps: [[up, 4]]
+  - text: go right three times and twice more
+    steps: [[right, 5]]
+  - text: go up 3, then once more
+    steps: [[up, 6]]
   # "repeat that twice" is two more times.
   - text: go down once, then repeat that twice
     steps: [[down, 3]]

@@ -80,6 +80,9 @@ class ParseError(Exception):
 
 
 _PRONOUNS = ('it', 'that', 'this', 'them', 'there')
+MORE_OF_A_COUNT = ('more', 'once more', 'one more time')
+"""After a move said with a count ("left three times"), these add to the count; after anything
+else they repeat the clause before ("forward 2 m, and once more": 2 m more)."""
 THROUGH_WORDS = ('through', 'thru')
 """Path words that say the drive goes through what is there (not past or under it)."""
 _THROUGH = '_through'
@@ -188,6 +191,8 @@ class Draft:
     count: float
     text: str
     default: bool = False
+    times: int = 1
+    """How many times the move was said to be made ("left three times": 3)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -1093,6 +1098,13 @@ class InstructionParser:
         if not source:
             raise ParseError(f'There is nothing before {seg.ref[3]!r} to repeat; say what to do.',
                              hard=False)
+        if seg.ref[0] == 'repeat' and seg.ref[3] in MORE_OF_A_COUNT and len(source) == 1 \
+                and source[0].times > 1:
+            # "left three times and once more" is left four times, not six.
+            d = source[0]
+            return [dataclasses.replace(d, amount=d.amount / d.times * times,
+                                        count=d.count / d.times * times, times=times,
+                                        text=seg.text)]
         if times * len(source) > 4 * self.action_set.max_steps:
             raise ParseError(f'repeating that {times} times makes too many steps; at most '
                              f'{self.action_set.max_steps} are allowed.')
@@ -1134,7 +1146,7 @@ class InstructionParser:
                 step_count = base * times / (action.default_amount or 1.0)
             else:
                 step_count = times
-            out.append(Draft(action_name, base * times, step_count, seg.text, default))
+            out.append(Draft(action_name, base * times, step_count, seg.text, default, times))
         return out
 
     def _lookup(self, seg: Segment, history, own_action: str):
