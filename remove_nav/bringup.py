@@ -90,7 +90,7 @@ def running(nodes, context=None, threads: int = 1):
 
     :param threads: 1: rclpy's SingleThreadedExecutor, every callback in turn; more: a
         MultiThreadedExecutor of that many threads. ``remove-nav bench graph`` measured the
-        whole graph on 2 cores: one thread keeps real time at 0.31 to 0.34 of a core; 4 threads
+        whole graph on 2 cores: one thread keeps real time at 0.22 to 0.34 of a core; 4 threads
         took a whole core and fell to 0.22-0.39x real time, the threads taking the
         interpreter from each other (README).
     """

@@ -48,7 +48,7 @@ class Readers:
     no rosout, no clock) that no executor spins: DDS keeps the newest message in the reader
     (depth 1), and :meth:`Latest.get` takes and deserializes it when asked. ``remove-nav bench
     graph``: the RE-MOVE nodes 0.14-0.16 of a core with callbacks taking the raw bytes,
-    0.133-0.145 with this (README). The topic is resolved by the owning node, so its
+    0.114-0.145 with this (README). The topic is resolved by the owning node, so its
     remappings apply.
     """
 
