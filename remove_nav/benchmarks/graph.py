@@ -90,19 +90,9 @@ class _GraphProbe(soak._Probe):
 
 def _measure(procs, seconds, warm_up, label):
     """Spin a probe beside running processes; CPU, memory and control figures."""
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-
-    context = Context()
-    rclpy.init(context=context)
-    probe = _GraphProbe(context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(probe.node)
-
-    def spin_for(span):
-        soak.spin_beside(executor, procs, span, f'during the {label} run')
-    try:
+    with soak.probing(_GraphProbe) as (probe, executor):
+        def spin_for(span):
+            soak.spin_beside(executor, procs, span, f'during the {label} run')
         spin_for(warm_up)
         start_cpu = {n: soak._cpu_s(p.pid) for n, p in procs.items()}
         probe.measuring = True
@@ -115,10 +105,6 @@ def _measure(procs, seconds, warm_up, label):
         wall = time.monotonic() - began
         cpu = {n: (soak._cpu_s(p.pid) - start_cpu[n]) / wall for n, p in procs.items()}
         rss = {n: soak._rss_mb(p.pid) for n, p in procs.items()}
-    finally:
-        executor.shutdown()
-        probe.node.destroy_node()
-        rclpy.try_shutdown(context=context)
     gaps = probe.gaps_ms()
     lat, map_lat = np.array(probe.latencies), np.array(probe.map_latencies)
     driving = gaps.size + 1 if gaps.size else 0

@@ -12,6 +12,7 @@ measured.
 """
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -78,6 +79,26 @@ def spin_beside(executor, procs, seconds: float, where: str):
         dead = [n for n, p in procs.items() if p.poll() is not None]
         if dead:
             raise RuntimeError(f'{dead} exited; {where}')
+
+
+@contextlib.contextmanager
+def probing(probe_type):
+    """A ``probe_type(context)`` in a private rclpy context with its executor, for the block:
+    yields ``(probe, executor)``; shuts both down afterwards."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    context = Context()
+    rclpy.init(context=context)
+    probe = probe_type(context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(probe.node)
+    try:
+        yield probe, executor
+    finally:
+        executor.shutdown()
+        probe.node.destroy_node()
+        rclpy.try_shutdown(context=context)
 
 
 def stop_processes(procs):
@@ -179,42 +200,30 @@ def run(argv=None) -> dict:
     args = parser.parse_args(argv)
     if args.minutes <= 0:
         parser.error('--minutes must be > 0')
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-
     folder = pathlib.Path(tempfile.mkdtemp(prefix='remove_nav_soak_'))
     scenario = _scenario(folder)
     procs = {name: _start(name, [], scenario, folder) for name in NODES}
-    context = Context()
-    rclpy.init(context=context)
-    probe = _Probe(context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(probe.node)
-
-    def spin_for(seconds):
-        spin_beside(executor, procs, seconds, f'logs in {folder}')
     try:
-        spin_for(args.warm_up)
-        start_rss = {n: _rss_mb(p.pid) for n, p in procs.items()}
-        start_cpu = {n: _cpu_s(p.pid) for n, p in procs.items()}
-        began = time.monotonic()
-        probe.measuring = True
-        measured = args.minutes * 60.0
-        step = max(1.0, measured / 20)
-        while time.monotonic() - began < measured:
-            spin_for(min(step, measured - (time.monotonic() - began)))
-            done = (time.monotonic() - began) / measured
-            print(f'\rsoak: {100 * done:5.1f} %  goals sent {probe.goals}', end='',
-                  file=sys.stderr, flush=True)
-        print(file=sys.stderr)
-        wall = time.monotonic() - began
-        end_rss = {n: _rss_mb(p.pid) for n, p in procs.items()}
-        cpu = {n: (_cpu_s(p.pid) - start_cpu[n]) / wall for n, p in procs.items()}
+        with probing(_Probe) as (probe, executor):
+            def spin_for(seconds):
+                spin_beside(executor, procs, seconds, f'logs in {folder}')
+            spin_for(args.warm_up)
+            start_rss = {n: _rss_mb(p.pid) for n, p in procs.items()}
+            start_cpu = {n: _cpu_s(p.pid) for n, p in procs.items()}
+            began = time.monotonic()
+            probe.measuring = True
+            measured = args.minutes * 60.0
+            step = max(1.0, measured / 20)
+            while time.monotonic() - began < measured:
+                spin_for(min(step, measured - (time.monotonic() - began)))
+                done = (time.monotonic() - began) / measured
+                print(f'\rsoak: {100 * done:5.1f} %  goals sent {probe.goals}', end='',
+                      file=sys.stderr, flush=True)
+            print(file=sys.stderr)
+            wall = time.monotonic() - began
+            end_rss = {n: _rss_mb(p.pid) for n, p in procs.items()}
+            cpu = {n: (_cpu_s(p.pid) - start_cpu[n]) / wall for n, p in procs.items()}
     finally:
-        executor.shutdown()
-        probe.node.destroy_node()
-        rclpy.try_shutdown(context=context)
         stop_processes(procs)
     gaps = probe.gaps_ms()
     result = {
