@@ -5,6 +5,7 @@
 # only matches /policy, and a namespaced robot would silently run on defaults).
 /**/husky_sim:
   ros__parameters:
+    diagnostics_topic: diagnostics  # relative: <namespace>/diagnostics (Clearpath's aggregator)
     scenario: scenario2          # name in config/scenarios, or a YAML path
     seed: 0
     real_time_factor: 1.0        # sim s per wall s; 0 = as fast as possible
@@ -18,6 +19,7 @@
     odom_frame: odom
     base_frame: base_link
     gui: false
+    platform_wait_s: 1.0         # watch this long for a real robot's odom/scan first; refuse beside one [s]
     husky:                       # Clearpath A200, Jazzy clearpath_control/config/a200/control.yaml
       max_linear_speed: 1.0      # [m/s]
       max_angular_speed: 1.0     # [rad/s]
@@ -31,12 +33,15 @@
 
 /**/scripted_operator:         # the simulated person in the loop (remove_sim)
   ros__parameters:
+    diagnostics_topic: diagnostics  # relative: <namespace>/diagnostics (Clearpath's aggregator)
     scenario: scenario2          # the same scenario and seed as husky_sim
     seed: 0
     reply_delay_s: 1.0           # sim time it takes to answer [s]
+    platform_wait_s: 1.0         # refuses beside a robot's odom/scan (only husky_sim's) [s]
 
 /**/costmap_builder:
   ros__parameters:
+    diagnostics_topic: diagnostics  # relative: <namespace>/diagnostics (Clearpath's aggregator)
     odom_timeout_s: 0.5          # odometry this much older than the scan: no map [s]
     odom_frame: odom             # goal_pose must be in this frame (no TF lookup)
     base_frame: base_link
@@ -55,6 +60,7 @@
 
 /**/policy:
   ros__parameters:
+    diagnostics_topic: diagnostics  # relative: <namespace>/diagnostics (Clearpath's aggregator)
     model_path: ''               # empty: the shipped remove_nav/models/husky_policy.pt
     control_hz: 20.0             # [Hz]
     cmd_vel_stamped: true        # TwistStamped (Clearpath Jazzy Husky); false = Twist (Nav2)
@@ -73,6 +79,7 @@
     body_half_width: 0.34        # [m]
     odom_frame: odom
     base_frame: base_link
+    accepted_blind_distance: 0.0  # [m] of the stop zone the laser may not see before it warns
     executor:                    # carrying out the operator's steps
       max_linear_speed: 1.0      # [m/s]
       max_angular_speed: 1.0     # [rad/s]
@@ -90,6 +97,7 @@
 
 /**/uncertainty_monitor:
   ros__parameters:
+    diagnostics_topic: diagnostics  # relative: <namespace>/diagnostics (Clearpath's aggregator)
     base_frame: base_link
     changepoint:                 # Bayesian online changepoint detection (Adams & MacKay 2007)
       hazard: 0.004              # 1 / expected regime length [samples]
@@ -112,6 +120,7 @@
 
 /**/language_feedback:
   ros__parameters:
+    diagnostics_topic: diagnostics  # relative: <namespace>/diagnostics (Clearpath's aggregator)
     action_set: husky            # config/actions/<name>.yaml, or a path
     queue_size: 8                # instructions waiting for the language model
     confirm_timeout_s: 120.0     # a plan awaiting "yes" expires [s]
@@ -148,6 +157,7 @@
 
 /**/dwa_baseline:              # the classical baseline; runs instead of policy, never beside it
   ros__parameters:
+    diagnostics_topic: diagnostics  # relative: <namespace>/diagnostics (Clearpath's aggregator)
     control_hz: 20.0             # [Hz], as the policy
     cmd_vel_stamped: true        # TwistStamped (Clearpath Jazzy Husky); false = Twist (Nav2)
     scan_timeout_s: 0.5          # older scan: zero velocity [s]

@@ -1,14 +1,23 @@
 r"""
 The RE-MOVE stack for a ROS 2 Jazzy install: ``ros2 launch remove_nav remove_nav.launch.py``.
 
-Starts ``costmap_builder``, ``policy``, ``uncertainty_monitor`` and ``language_feedback``; with
-``use_sim:=true`` (the default) also the PyBullet ``husky_sim`` and the ``scripted_operator``,
-and every node in sim time. All run in one namespace with the parameters of one file: the
-installed ``config/remove_nav.yaml`` unless ``params_file`` names another. ``--show-args``
-lists the arguments. For the Clearpath Husky see docs/husky.md::
+Starts ``costmap_builder``, ``policy``, ``uncertainty_monitor`` and ``language_feedback`` for
+the robot, in its own time: with no arguments nothing is simulated and nobody but a person
+answers. All run in one namespace with the parameters of one file: the installed
+``config/remove_nav.yaml`` unless ``params_file`` names another. ``--show-args`` lists the
+arguments. For the Clearpath Husky see docs/husky.md::
 
-    ros2 launch remove_nav remove_nav.launch.py use_sim:=false namespace:=a200_0000 \
+    ros2 launch remove_nav remove_nav.launch.py namespace:=a200_0000 \
         odom_topic:=platform/odom/filtered scan_topic:=sensors/lidar2d_0/scan
+
+The simulator only when asked for, as in Nav2's launch files: ``use_simulator:=true`` also
+starts the PyBullet ``husky_sim`` (and puts every node on its ``/clock``), and
+``scripted_operator:=true`` beside it the scripted person who answers help requests from the
+scenario's ground truth. Both refuse to start, and say why, where something else already
+publishes odometry or a scan in the namespace: a real robot. ``use_sim_time:=true`` alone
+runs the stack on another simulator's ``/clock`` (Clearpath's Gazebo simulation)::
+
+    ros2 launch remove_nav remove_nav.launch.py use_simulator:=true scripted_operator:=true
 
 ``planner:=dwa`` starts the classical baseline instead: ``dwa_baseline`` in place of the four
 RE-MOVE nodes (it reads scan and odom, drives cmd_vel, and asks nobody anything).
@@ -64,16 +73,17 @@ def _nodes(context):
     common = {
         'output': 'screen',
         'parameters': [stream.name, {'use_sim_time': ParameterValue(
-            LaunchConfiguration('use_sim'), value_type=bool)}],
+            LaunchConfiguration('use_sim_time'), value_type=bool)}],
         'remappings': [('cmd_vel', LaunchConfiguration('cmd_vel_topic')),
                        ('odom', LaunchConfiguration('odom_topic')),
                        ('scan', LaunchConfiguration('scan_topic'))],
         'arguments': ['--ros-args', '--log-level', LaunchConfiguration('log_level')],
     }
     return [
-        # The simulator stands in for the robot (scan, odom, goal_pose and /clock out, cmd_vel
-        # in, under the same remappings as the rest of the stack), the scripted operator for
-        # the person: it answers help requests in words from the scenario's ground truth.
+        # Only when asked for: the simulator stands in for the robot (scan, odom, goal_pose and
+        # /clock out, cmd_vel in, under the same remappings as the rest of the stack), the
+        # scripted operator for the person: it answers help requests in words from the
+        # scenario's ground truth. Beside a robot's own odom or scan both refuse to start.
         GroupAction([
             # The simulator makes sim time: it runs on the wall clock itself (its lockstep
             # waits in wall time and would hang on a frozen /clock).
@@ -81,7 +91,7 @@ def _nodes(context):
                  **dict(common, parameters=[stream.name])),
             Node(package='remove_nav', executable='scripted_operator',
                  condition=IfCondition(LaunchConfiguration('scripted_operator')), **common),
-        ], condition=IfCondition(LaunchConfiguration('use_sim'))),
+        ], condition=IfCondition(LaunchConfiguration('use_simulator'))),
         GroupAction([
             Node(package='remove_nav', executable='costmap_builder', **common),
             Node(package='remove_nav', executable='policy', **common),
@@ -97,18 +107,25 @@ def _nodes(context):
 def generate_launch_description():
     arguments = [
         DeclareLaunchArgument(
-            'use_sim', default_value='true', choices=['true', 'false'],
-            description='true: also start the PyBullet husky_sim and run every node in sim '
-                        "time (/clock); false: no simulator, the robot's own topics and "
-                        'wall-clock time'),
+            'use_simulator', default_value='false', choices=['true', 'false'],
+            description='true: also start the PyBullet husky_sim in place of a robot (it '
+                        'refuses to start where a robot already publishes odom or scan); '
+                        "false: drive the robot on the namespace's own topics"),
+        DeclareLaunchArgument(
+            'use_sim_time', default_value=LaunchConfiguration('use_simulator'),
+            choices=['true', 'false'],
+            description='Every node on /clock: true with use_simulator (the default follows '
+                        "it), or with another simulator's clock (Clearpath's Gazebo); false: "
+                        "the robot's own time"),
         DeclareLaunchArgument(
             'planner', default_value='remove', choices=['remove', 'dwa'],
             description='remove: the RE-MOVE nodes (policy, monitor, language); dwa: the DWA '
                         'baseline in their place'),
         DeclareLaunchArgument(
-            'scripted_operator', default_value='true', choices=['true', 'false'],
-            description='With use_sim: also start the scripted operator, which answers help '
-                        'requests by itself; false: answer them in the operator console'),
+            'scripted_operator', default_value='false', choices=['true', 'false'],
+            description='With use_simulator:=true: also start the scripted operator, who '
+                        "answers help requests from the scenario's ground truth; false: a "
+                        'person answers them in the operator console'),
         DeclareLaunchArgument(
             'namespace', default_value='',
             description='Namespace of every node, e.g. a200_0000 for a Clearpath Husky; the '

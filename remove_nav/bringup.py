@@ -67,6 +67,8 @@ def build_nodes(context=None, use_sim: bool = True, scenario: Optional[str] = No
         nodes.append(HuskySimNode(driven=driven, parameter_overrides=overrides, **common))
         if operator == 'scripted':
             op = [p for p in overrides if p.name in ('scenario', 'seed')]
+            if driven:        # the lockstep's own graph: no robot to watch for
+                op.append(Parameter('platform_wait_s', value=0.0))
             nodes.append(ScriptedOperatorNode(parameter_overrides=sim_time + op, **common))
     if planner == 'dwa':
         from remove_nav.nodes.dwa_baseline import DWABaselineNode

@@ -266,3 +266,11 @@ def parse_json_msg(msg: String, schema: Optional[str] = None) -> dict:
     :raises ValueError: with a reason a person can act on.
     """
     return protocol.decode(msg.data, schema)
+
+
+def json_payload(msg: String, schema: Optional[str] = None) -> Optional[dict]:
+    """The JSON object a ``std_msgs/String`` carries, or None when it is not a usable one."""
+    try:
+        return protocol.decode(msg.data, schema)
+    except ValueError:
+        return None

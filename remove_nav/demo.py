@@ -25,7 +25,8 @@ def _observer(context, namespace=None):
     from rclpy.qos import DurabilityPolicy, QoSProfile
     from std_msgs.msg import String
 
-    from remove_nav.core.protocol import Mode, Topic
+    from remove_nav.conversions import json_payload
+    from remove_nav.core.protocol import Mode, SIM_STATUS_SCHEMA, Topic
 
     class Observer(Node):
         def __init__(self):
@@ -41,23 +42,29 @@ def _observer(context, namespace=None):
             self.create_subscription(String, Topic.INSTRUCTION,
                                      lambda m: self.instructions.append(m.data), 10)
             self.create_subscription(String, Topic.FEEDBACK, self._feedback, 10)
-            self.create_subscription(String, Topic.ACTION_SEQUENCE,
-                                     lambda m: self.sequences.append(json.loads(m.data)), 10)
+            self.create_subscription(String, Topic.ACTION_SEQUENCE, self._sequence, 10)
+
+        # Anything on the domain may publish here: only what decodes is kept.
+        def _sequence(self, msg):
+            payload = json_payload(msg)
+            if payload is not None:
+                self.sequences.append(payload)
 
         def _status(self, msg):
-            self.status = json.loads(msg.data)
+            self.status = json_payload(msg, SIM_STATUS_SCHEMA) or self.status
 
         def _state(self, msg):
-            self.mode = json.loads(msg.data).get('mode', '?')
+            self.mode = (json_payload(msg) or {}).get('mode', self.mode)
 
         def _help(self, msg):
-            payload = json.loads(msg.data)
-            if not payload.get('republished'):
+            payload = json_payload(msg)
+            if payload is not None and not payload.get('republished'):
                 self.helps.append(payload)
 
         def _feedback(self, msg):
-            payload = json.loads(msg.data)
-            if payload.get('status') in ('accepted', 'rejected', 'confirm'):
+            payload = json_payload(msg)
+            if payload is not None and payload.get('status') in ('accepted', 'rejected',
+                                                                 'confirm'):
                 self.feedback.append(payload)
 
         @property

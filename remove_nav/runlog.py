@@ -10,7 +10,6 @@ are :mod:`remove_nav.report`'s.
 """
 
 import dataclasses
-import json
 import math
 from typing import Dict, List, Optional, Tuple
 
@@ -18,6 +17,7 @@ import numpy as np
 
 from remove_nav.core.bags import (BagError, describe_topics, header_seconds, odometry_pose,
                                   read_messages, resolve_topics, run_clock, topic_counts)
+from remove_nav.core import protocol
 from remove_nav.core.protocol import Mode, Topic
 
 NAVIGATING, WAITING_FOR_HELP = Mode.NAVIGATING, Mode.WAITING_FOR_HELP
@@ -263,10 +263,9 @@ class RunLog:
 
 def _json_payload(msg) -> Optional[dict]:
     try:
-        payload = json.loads(msg.data)
-    except (TypeError, ValueError):
+        return protocol.decode(msg.data)
+    except ValueError:
         return None
-    return payload if isinstance(payload, dict) else None
 
 
 def finite_number(value) -> Optional[float]:

@@ -57,6 +57,9 @@ class Pose2D:
 class LidarSpec:
     """
     A planar LiDAR. ``height`` is the scan plane above the ground [m]; angles are REP-103.
+    ``drop_close``: a return closer than ``range_min`` reads +inf, as a driver that filters
+    them out gives it (a Velodyne's ``min_range`` 0.9 m through velodyne_laserscan), not
+    REP-117's -inf ("something too close").
     """
 
     beams: int = 720
@@ -66,6 +69,7 @@ class LidarSpec:
     height: float = 0.5
     rate_hz: float = 10.0
     noise_std: float = 0.0
+    drop_close: bool = False
 
     @property
     def full_circle(self) -> bool:
@@ -244,7 +248,8 @@ def _parse(data, source) -> Scenario:
                            positive=True),
         height=f.number(lidar_data, 'height', 'lidar', LidarSpec.height, low=0.05, high=3),
         rate_hz=f.number(lidar_data, 'rate_hz', 'lidar', LidarSpec.rate_hz, low=0.1, high=1000),
-        noise_std=f.number(lidar_data, 'noise_std', 'lidar', LidarSpec.noise_std, low=0))
+        noise_std=f.number(lidar_data, 'noise_std', 'lidar', LidarSpec.noise_std, low=0),
+        drop_close=_flag(f, lidar_data, 'drop_close', 'lidar', LidarSpec.drop_close))
     if lidar.range_min >= lidar.range_max:
         f.fail('lidar.range_min', f'a number below range_max ({lidar.range_max})',
                lidar.range_min)
@@ -281,6 +286,13 @@ def _parse(data, source) -> Scenario:
         time_limit_s=f.number(top, 'time_limit_s', '', 120.0, positive=True),
         goal_tolerance=f.number(top, 'goal_tolerance', '', 0.5, positive=True),
         lidar=lidar, obstacles=tuple(obstacles), randomize=randomize)
+
+
+def _flag(f, data, key, where, default) -> bool:
+    value = data.get(key, default)
+    if not isinstance(value, bool):
+        f.fail(f'{where}.{key}', 'true or false', value)
+    return value
 
 
 def _parse_obstacle(f, ob, where) -> Obstacle:

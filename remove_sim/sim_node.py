@@ -9,7 +9,6 @@ nav2_loopback_sim, the node only moves messages; the physics lives in :mod:`remo
 """
 
 import dataclasses
-import json
 from typing import Dict, List, Tuple
 
 from geometry_msgs.msg import PoseStamped
@@ -22,10 +21,11 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
 
 from remove_nav import conversions
-from remove_nav.core.protocol import HELP_REQUEST_SCHEMA, SIM_STATUS_SCHEMA, Topic
+from remove_nav.core.protocol import HELP_REQUEST_SCHEMA, SIM_STATUS_SCHEMA, STATE_SCHEMA, Topic
 from remove_nav.core.settings import ConfigError, setting, Settings
 from remove_nav.fleet import Fleet, topic
-from remove_nav.nodes import Diagnostics, OK, run_node
+from remove_nav.nodes import (Diagnostics, diagnostics_setting, OK, Reasons,
+                              refuse_beside_a_platform, run_node)
 from remove_nav.params import declare_settings
 from remove_sim.operator import REPLY_DELAY_S, ReplySchedule, ScriptedOperator
 from remove_sim.scenario import load_scenario
@@ -70,6 +70,11 @@ class SimNodeConfig(Settings):
                               read_only=True)
     gui: bool = setting(False, 'Open the PyBullet GUI (needs a display).', read_only=True)
     husky: HuskyConfig = setting(HuskyConfig(), 'The simulated base.')
+    platform_wait_s: float = setting(
+        1.0, 'Before starting, watch the graph this long for a robot already publishing odom or '
+             'scan in this namespace, and refuse to run beside one; the check goes on every '
+             'second after [s, wall clock].', low=0.0, high=30.0, read_only=True)
+    diagnostics_topic: str = diagnostics_setting()
 
     def check(self):
         ratio = self.husky.physics_rate_hz / self.tick_hz
@@ -98,6 +103,8 @@ class HuskySimNode(Node):
         super().__init__('husky_sim', **kwargs)
         self.config = declare_settings(self, SimNodeConfig)
         cfg = self.config
+        if not driven:
+            refuse_beside_a_platform(self, wait_s=cfg.platform_wait_s)
         self.world = HuskyWorld(load_scenario(cfg.scenario), seed=cfg.seed, gui=cfg.gui,
                                 husky=cfg.husky)
         scenario = self.world.scenario
@@ -137,14 +144,17 @@ class HuskySimNode(Node):
             self.create_timer(period, self._on_tick,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
             self._publish_sensors(scan=True)
-        self.diagnostics = Diagnostics(self, lambda: [(
-            'simulation', OK, f'{scenario.name} at t={self.world.time:.1f} s',
-            {'collided': self.world.collided, 'goal_reached': self.world.goal_reached})])
+        self.diagnostics = Diagnostics(self, self._diagnose, topic=cfg.diagnostics_topic)
         self.get_logger().info(
             f'scenario {scenario.name!r} (seed {cfg.seed}): start ({scenario.start.x:.2f}, '
             f'{scenario.start.y:.2f}), goal ({scenario.goal.x:.2f}, {scenario.goal.y:.2f}), '
             f'{len(scenario.obstacles)} obstacles, real-time factor '
             f'{cfg.real_time_factor or "max"}')
+
+    def _diagnose(self):
+        refuse_beside_a_platform(self)        # a robot that appeared later: stop at once
+        return [('simulation', OK, f'{self.world.scenario.name} at t={self.world.time:.1f} s',
+                 {'collided': self.world.collided, 'goal_reached': self.world.goal_reached})]
 
     def _on_cmd_vel(self, msg):
         v, omega = conversions.twist_values(msg)
@@ -278,6 +288,11 @@ class OperatorNodeConfig(Settings):
                         read_only=True)
     reply_delay_s: float = setting(REPLY_DELAY_S, 'Time it takes to answer, in sim time [s].',
                                    low=0.0, high=60.0)
+    platform_wait_s: float = setting(
+        1.0, 'Before starting, watch the graph this long for a robot already publishing odom or '
+             'scan in this namespace, and refuse to run beside one; the check goes on every '
+             'second after [s, wall clock].', low=0.0, high=30.0, read_only=True)
+    diagnostics_topic: str = diagnostics_setting()
 
 
 class ScriptedOperatorNode(Node):
@@ -291,6 +306,8 @@ class ScriptedOperatorNode(Node):
     def __init__(self, **kwargs):
         super().__init__('scripted_operator', **kwargs)
         self.config = declare_settings(self, OperatorNodeConfig)
+        # It answers from the simulator's ground truth: beside a real robot, never.
+        refuse_beside_a_platform(self, allowed=('husky_sim',), wait_s=self.config.platform_wait_s)
         scenario = load_scenario(self.config.scenario).sample(self.config.seed)
         self.operator = ScriptedOperator(scenario.obstacles, (scenario.goal.x, scenario.goal.y),
                                          seed=self.config.seed)
@@ -298,9 +315,17 @@ class ScriptedOperatorNode(Node):
         self.schedule = ReplySchedule(self.config.reply_delay_s)
         self._pose = None
         self.pub = self.create_publisher(String, Topic.INSTRUCTION, 10)
-        self.create_subscription(String, Topic.HELP_REQUEST, self._on_help, 10)
+        self.reasons = Reasons(self.get_logger())
+        self.create_subscription(String, Topic.HELP_REQUEST, self.reasons.guard(
+            'help-failed', 'help request', self._on_help), 10)
         self.create_subscription(Odometry, 'odom', self._on_odom, 10)
         self.create_timer(0.05, self._on_timer)
+        self.diagnostics = Diagnostics(self, self._diagnose, topic=self.config.diagnostics_topic)
+
+    def _diagnose(self):
+        refuse_beside_a_platform(self, allowed=('husky_sim',))
+        return [('operator', OK, f'{len(self.answers)} answers given',
+                 {'scenario': self.config.scenario, 'answers': len(self.answers)})]
 
     def _on_odom(self, msg):
         self._pose, _ = conversions.odometry_pose(msg)
@@ -342,6 +367,7 @@ class FleetOperatorNode(Node):
                  **kwargs):
         super().__init__('fleet_operator', **kwargs)
         self.fleet = Fleet()
+        self.reasons = Reasons(self.get_logger())
         self.fleet.discovered(robots)
         self.reply_delay_s = float(reply_delay_s)
         self.operators, self.publishers_ = {}, {}
@@ -356,10 +382,12 @@ class FleetOperatorNode(Node):
                                                   seed=seed)
             self.publishers_[ns] = self.create_publisher(String, topic(ns, Topic.INSTRUCTION),
                                                          10)
-            self.create_subscription(String, topic(ns, Topic.HELP_REQUEST),
-                                     lambda m, ns=ns: self._on_help(ns, m), 10)
-            self.create_subscription(String, topic(ns, Topic.STATE),
-                                     lambda m, ns=ns: self._on_state(ns, m), latched)
+            self.create_subscription(String, topic(ns, Topic.HELP_REQUEST), self.reasons.guard(
+                (ns, 'help'), f'help request from {ns}', lambda m, ns=ns: self._on_help(ns, m)),
+                10)
+            self.create_subscription(String, topic(ns, Topic.STATE), self.reasons.guard(
+                (ns, 'state'), f'state from {ns}', lambda m, ns=ns: self._on_state(ns, m)),
+                latched)
             self.create_subscription(Odometry, topic(ns, Topic.ODOM),
                                      lambda m, ns=ns: self._on_odom(ns, m), 10)
         self._poses = {}
@@ -369,10 +397,10 @@ class FleetOperatorNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_help(self, ns, msg):
-        self.fleet.on_help(ns, json.loads(msg.data), self.now())
+        self.fleet.on_help(ns, conversions.parse_json_msg(msg, HELP_REQUEST_SCHEMA), self.now())
 
     def _on_state(self, ns, msg):
-        self.fleet.on_state(ns, json.loads(msg.data))
+        self.fleet.on_state(ns, conversions.parse_json_msg(msg, STATE_SCHEMA))
 
     def _on_odom(self, ns, msg):
         self._poses[ns], _ = conversions.odometry_pose(msg)

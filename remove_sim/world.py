@@ -336,7 +336,7 @@ class HuskyWorld:
         ranges[hit] = fraction[hit] * lidar.range_max
         if lidar.noise_std > 0:
             ranges[hit] += self._rng.normal(0.0, lidar.noise_std, int(hit.sum()))
-        ranges[hit & (ranges < lidar.range_min)] = -np.inf
+        ranges[hit & (ranges < lidar.range_min)] = np.inf if lidar.drop_close else -np.inf
         ranges[hit & (ranges > lidar.range_max)] = np.inf
         return Scan(ranges.astype(np.float32), lidar.angle_min, lidar.angle_increment,
                     lidar.range_min, lidar.range_max, self.time)

@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 from remove_nav.core.costmap import (
-    costmap_to_occupancy_values, CostmapBuilder, CostmapConfig, map_origin,
-    occupancy_full_scale, occupancy_values_to_costmap, point_to_cell, ScanError)
+    blind_depth_ahead, cell_centres, costmap_to_occupancy_values, CostmapBuilder, CostmapConfig,
+    map_origin, occupancy_full_scale, occupancy_values_to_costmap, point_to_cell, ScanError,
+    UNKNOWN)
 from remove_nav.core.settings import ConfigError
 
 pytestmark = pytest.mark.filterwarnings('error')
@@ -346,3 +347,82 @@ def test_the_published_grid_gives_back_the_float_map_exactly():
     obstacle = obstacle_layer_from_occupancy(costmap_to_occupancy_values(grid, cfg), cfg)
     assert np.array_equal(obstacle, builder.obstacle_layer)
     assert np.allclose(builder.compose(obstacle, pose, goal), grid, atol=1e-6)
+
+
+# --- the blind zone: what a scan cannot see, it cannot clear ---------------------------------
+
+def _scan_of_wall(builder, wall_x, robot_x, range_min, drop=True):
+    """A 720-beam scan of a wall across x = ``wall_x`` (odom), robot at (robot_x, 0, 0)."""
+    angles = -math.pi + np.arange(720) * (2 * math.pi / 720)
+    with np.errstate(divide='ignore'):
+        ranges = np.where(np.cos(angles) > 0.3, (wall_x - robot_x) / np.cos(angles), np.inf)
+    close = ranges < range_min
+    ranges[close] = np.inf if drop else -np.inf     # a driver that drops close returns
+    ranges[ranges > 30.0] = np.inf
+    return builder.update(ranges, -math.pi, 2 * math.pi / 720, range_min, 30.0,
+                          (robot_x, 0.0, 0.0), (10.0, 0.0))
+
+
+def _obstacle_ahead(builder, x):
+    row, col = point_to_cell(x, 0.0, builder.config)
+    return builder.obstacle_layer[row, col] > 0
+
+
+def test_an_obstacle_driven_into_the_blind_zone_stays_in_the_map():
+    builder = CostmapBuilder(CostmapConfig())
+    _scan_of_wall(builder, wall_x=1.5, robot_x=0.0, range_min=0.9)
+    assert _obstacle_ahead(builder, 1.5) and builder.remembered == 0
+    # 0.8 m closer: the wall is 0.7 m away, inside the 0.9 m the laser cannot see.
+    _scan_of_wall(builder, wall_x=1.5, robot_x=0.8, range_min=0.9)
+    assert _obstacle_ahead(builder, 0.7), 'the wall the robot drove up to is still there'
+    assert builder.remembered > 0
+    # A builder that never saw it from afar has nothing straight ahead (only the wall's far
+    # ends, beyond 0.9 m): the laser alone cannot see it.
+    fresh = CostmapBuilder(CostmapConfig())
+    _scan_of_wall(fresh, wall_x=1.5, robot_x=0.8, range_min=0.9)
+    assert not _obstacle_ahead(fresh, 0.7)
+
+
+def test_a_remembered_obstacle_goes_once_a_scan_sees_its_place_empty():
+    builder = CostmapBuilder(CostmapConfig())
+    _scan_of_wall(builder, wall_x=1.5, robot_x=0.0, range_min=0.9)
+    _scan_of_wall(builder, wall_x=1.5, robot_x=0.8, range_min=0.9)
+    assert _obstacle_ahead(builder, 0.7)
+    # Back off to 1.3 m from where the wall was: in view again, and (moved away) not there.
+    empty = np.full(720, np.inf)
+    builder.update(empty, -math.pi, 2 * math.pi / 720, 0.9, 30.0, (0.2, 0.0, 0.0), (10.0, 0.0))
+    assert not builder.obstacle_layer.any() and builder.remembered == 0
+
+
+def test_with_a_short_range_min_the_map_is_the_scan_s_alone():
+    # The simulator's 0.1 m (under the chassis): nothing is ever kept.
+    kept, alone = CostmapBuilder(CostmapConfig()), CostmapBuilder(CostmapConfig())
+    for x in np.arange(0.0, 1.0, 0.1):
+        _scan_of_wall(kept, wall_x=1.5, robot_x=x, range_min=0.1, drop=False)
+    _scan_of_wall(alone, wall_x=1.5, robot_x=0.9, range_min=0.1, drop=False)
+    assert kept.remembered == 0
+    np.testing.assert_array_equal(kept.obstacle_layer, alone.obstacle_layer)
+
+
+def test_blind_cells_are_those_closer_than_range_min_to_the_laser():
+    cfg = CostmapConfig()
+    builder = CostmapBuilder(cfg)
+    blind = builder.blind_cells(0.9, (0.3, 0.0, math.pi))
+    xs, ys = cell_centres(cfg)
+    for x, y, expected in ((1.1, 0.0, True), (1.3, 0.0, False), (-0.5, 0.0, True),
+                           (-0.7, 0.0, False), (0.3, 0.8, True)):
+        row, col = point_to_cell(x, y, cfg)
+        assert blind[row, col] == expected, (x, y)
+
+
+def test_the_blind_depth_of_the_stop_zone_is_read_from_unknown_cells():
+    cfg = CostmapConfig()
+    builder = CostmapBuilder(cfg)
+    values = np.zeros(cfg.size_cells ** 2, np.int8)
+    assert blind_depth_ahead(values, cfg, 0.5, 0.34, 0.3) == 0.0
+    values[builder.blind_cells(0.9).reshape(-1)] = UNKNOWN
+    # 0.9 m from base_link is 0.4 m past the 0.5 m bumper: the whole 0.3 m zone is blind.
+    assert blind_depth_ahead(values, cfg, 0.5, 0.34, 0.3) == pytest.approx(0.3)
+    values[:] = 0
+    values[builder.blind_cells(0.65).reshape(-1)] = UNKNOWN
+    assert blind_depth_ahead(values, cfg, 0.5, 0.34, 0.3) == pytest.approx(0.15, abs=0.07)

@@ -12,7 +12,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 
 from remove_nav import conversions
-from remove_nav.core.costmap import (CostmapConfig, occupancy_full_scale,
+from remove_nav.core.costmap import (CostmapBuilder, CostmapConfig, occupancy_full_scale,
                                      occupancy_values_to_costmap, point_to_cell)
 from remove_nav.nodes.costmap_builder import CostmapBuilderNode
 from rosutil import executor_with, ros_context, spin_until
@@ -89,7 +89,11 @@ def test_scan_becomes_an_occupancy_grid_with_the_obstacle_ahead(graph):
     grid = conversions.occupancy_grid_array(msg)
     row, col = point_to_cell(2.0, 0.0, cfg)
     cost = occupancy_values_to_costmap(msg.data, cfg)
-    assert grid.min() >= 0 and grid.max() <= 100
+    # Costs 0..100, and unknown (-1) only where the laser cannot see: within its 0.1 m
+    # range_min, under the robot.
+    blind = CostmapBuilder(cfg).blind_cells(0.1)
+    assert (grid[~blind] >= 0).all() and grid.max() <= 100
+    assert (grid[blind] == -1).all() and 0 < blind.sum() <= 9
     # The obstacle costs a1 on top of its distance to the goal (8 m): 10 + 0.05 * 8.
     assert cost[row, col] == pytest.approx(10.4, abs=occupancy_full_scale(cfg) / 200)
     free = np.ones_like(grid, dtype=bool)

@@ -24,8 +24,10 @@ BIN = pathlib.Path(sys.executable).parent
 PARAMS = REPO / 'config' / 'remove_nav.yaml'
 
 
-def start(name, *params, log_dir):
+def start(name, *params, log_dir, namespace=''):
     args = [str(BIN / name), '--ros-args', '--params-file', str(PARAMS)]
+    if namespace:
+        args += ['-r', f'__ns:=/{namespace}']
     if name != 'husky_sim':
         args += ['-p', 'use_sim_time:=true']
     for p in params:
@@ -35,17 +37,17 @@ def start(name, *params, log_dir):
 
 
 @contextlib.contextmanager
-def graph(tmp_path, scenario='tree', operator=True, seed=0):
+def graph(tmp_path, scenario='tree', operator=True, seed=0, namespace='', monitor=True):
     sim = ['scenario:=' + scenario, f'seed:={seed}', 'lockstep_hz:=20.0',
            'real_time_factor:=0.0']
-    procs = {'husky_sim': start('husky_sim', *sim, log_dir=tmp_path)}
-    for name in ('costmap_builder', 'policy', 'uncertainty_monitor'):
-        procs[name] = start(name, log_dir=tmp_path)
+    run = dict(log_dir=tmp_path, namespace=namespace)
+    procs = {'husky_sim': start('husky_sim', *sim, **run)}
+    for name in ('costmap_builder', 'policy') + (('uncertainty_monitor',) if monitor else ()):
+        procs[name] = start(name, **run)
     procs['language_feedback'] = start('language_feedback', 'translator.llm.enabled:=false',
-                                       log_dir=tmp_path)
+                                       **run)
     if operator:
-        procs['scripted_operator'] = start('scripted_operator', 'scenario:=' + scenario,
-                                           log_dir=tmp_path)
+        procs['scripted_operator'] = start('scripted_operator', 'scenario:=' + scenario, **run)
     try:
         yield procs
     finally:
@@ -59,17 +61,50 @@ def graph(tmp_path, scenario='tree', operator=True, seed=0):
                 proc.kill()
 
 
+# What one stranger on the robot's DDS domain could send: nested too deep for Python's parser
+# (it raises RecursionError), too long, and of the protocol's schemas with the wrong types.
+OVERSIZED = ['[' * 10000 + ']' * 10000, '{"a":' * 5000 + '1' + '}' * 5000,
+             '{"schema": "' + 'x' * 20000 + '"}']
+MISTYPED = ['{"schema": "remove/help_request/v1", "pose": {"x": "a", "y": []}, '
+            '"message": {"a": 1}, "stamp": "now", "reason": 5}',
+            '{"schema": "remove/action_sequence/v1", "command": ["execute"], "steps": {"a": 1}}',
+            '{"schema": "remove/action_sequence/v1", "steps": [1, "a", null, {"action": {}}], '
+            '"through": "all", "instruction": 7}',
+            '{"schema": "remove/state/v1", "mode": ["NAVIGATING"], "estop": "yes"}',
+            '{"schema": "remove/feedback/v1", "status": [], "message": null}',
+            '{"schema": "remove/sim/status/v1", "pose": 1, "goal_reached": "no"}']
+JSON_TOPICS = ('remove/help_request', 'remove/action_sequence', 'remove/feedback',
+               'remove/state', 'remove/sim/status')
+
+
+def consoles(tmp_path, namespace=''):
+    """The one-robot and the fleet console, as a person starts them in a terminal."""
+    args = ['--ros-args', '-r', f'__ns:=/{namespace}'] if namespace else []
+    out = {}
+    for name, extra in (('operator_console', []), ('fleet_console', ['--fleet'])):
+        log = open(tmp_path / f'{name}.log', 'w')
+        out[name] = subprocess.Popen([str(BIN / 'operator_console')] + extra + args,
+                                     stdin=subprocess.PIPE, stdout=log,
+                                     stderr=subprocess.STDOUT, env=dict(os.environ))
+    return out
+
+
 def _json(text):
     try:
         payload = json.loads(text)
-    except ValueError:
+    except (ValueError, RecursionError):
         return None
     return payload if isinstance(payload, dict) else None
 
 
 def _keep(sink):
-    # The test's own garbage comes back on these topics: keep only what parses.
-    return lambda m: sink.append(_json(m.data)) if _json(m.data) is not None else None
+    # The test's own garbage comes back on these topics: keep only what parses (and is not
+    # the oversized one).
+    def keep(msg):
+        payload = _json(msg.data) if len(msg.data) <= 10000 else None
+        if payload is not None:
+            sink.append(payload)
+    return keep
 
 
 class Watcher(Node):
@@ -77,8 +112,7 @@ class Watcher(Node):
         super().__init__('watcher', **kwargs)
         self.status, self.states, self.helps, self.sequences, self.feedback = None, [], [], [], []
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.create_subscription(String, 'remove/sim/status',
-                                 lambda m: setattr(self, 'status', json.loads(m.data)), 10)
+        self.create_subscription(String, 'remove/sim/status', self._status, 10)
         self.create_subscription(String, 'remove/state',
                                  _keep(self.states), latched)
         self.create_subscription(String, 'remove/help_request',
@@ -89,8 +123,19 @@ class Watcher(Node):
                                  _keep(self.feedback), 200)
         self.pubs = {t: self.create_publisher(String, t, 10) for t in (
             'remove/instruction', 'remove/help_request', 'remove/action_sequence',
-            'remove/feedback')}
+            'remove/feedback', 'remove/sim/status')}
         self.pubs['remove/state'] = self.create_publisher(String, 'remove/state', latched)
+
+    def _status(self, msg):
+        payload = _json(msg.data)
+        if payload is not None and payload.get('schema') == 'remove/sim/status/v1' and \
+                'pose' in payload and isinstance(payload['pose'], dict):
+            self.status = payload
+
+    def matched(self):
+        return all(self.pubs[t].get_subscription_count() > 0 for t in (
+            'remove/instruction', 'remove/help_request', 'remove/action_sequence',
+            'remove/state'))
 
     @property
     def mode(self):
@@ -106,6 +151,14 @@ def test_help_request_instruction_steps_goal(tmp_path):
         # The watcher exists before the graph, so it matches every publisher as it appears.
         watcher = Watcher(context=context)
         with graph(tmp_path) as procs, executor_with(context, watcher) as executor:
+            people = consoles(tmp_path)
+            procs.update(people)
+            # One stranger's messages first, on every JSON topic: nothing may die of them, and
+            # the run goes on as before.
+            assert spin_until(executor, watcher.matched, timeout_s=60)
+            for topic in JSON_TOPICS:
+                for text in OVERSIZED:
+                    watcher.pubs[topic].publish(String(data=text))
             reached = spin_until(executor, lambda: watcher.status is not None and (
                 watcher.status['goal_reached'] or watcher.status['collided']), timeout_s=240)
             logs = {p.stem: p.read_text() for p in tmp_path.glob('*.log')}
@@ -126,6 +179,8 @@ def test_help_request_instruction_steps_goal(tmp_path):
             assert all(h.get('schema') == 'remove/help_request/v1' for h in heard)
             assert all(q.get('command') == 'execute' for q in watcher.sequences)
             assert all(alive(procs).values()), alive(procs)
+            for proc in people.values():
+                proc.stdin.close()
 
 
 def test_killing_the_policy_stops_the_base(tmp_path):
@@ -162,6 +217,8 @@ def test_killing_the_policy_stops_the_base(tmp_path):
 def test_garbage_on_every_topic_crashes_nothing_and_moves_nothing(tmp_path):
     with ros_context() as context, graph(tmp_path, operator=False) as procs:
         watcher = Watcher(context=context)
+        people = consoles(tmp_path)
+        procs.update(people)
         with executor_with(context, watcher) as executor:
             # Wait until the robot asks for help and holds still.
             assert spin_until(executor, lambda: watcher.mode == 'WAITING_FOR_HELP',
@@ -170,7 +227,8 @@ def test_garbage_on_every_topic_crashes_nothing_and_moves_nothing(tmp_path):
             held = dict(watcher.status['pose'])
             garbage = ['{not json', '[1, 2]', '', '{"schema": "remove/action_sequence/v1", '
                        '"steps": [{"action": "teleport", "amount": 1e9}]}', 'null',
-                       '{"schema": "remove/state/v1", "mode": "NAVIGATING"}', '\u0000' * 10]
+                       '{"schema": "remove/state/v1", "mode": "NAVIGATING"}', '\u0000' * 10
+                       ] + OVERSIZED + MISTYPED
             for topic, pub in watcher.pubs.items():
                 if topic != 'remove/instruction':
                     for text in garbage:
@@ -192,6 +250,9 @@ def test_garbage_on_every_topic_crashes_nothing_and_moves_nothing(tmp_path):
                 f'held {held}, now {pose}; modes {[s.get("mode") for s in watcher.states]}; '
                 f'policy log: {logs[-3000:]}')
             assert 'ignored' in logs      # every bad message gets a logged reason
+            assert 'Traceback' not in ''.join(p.read_text() for p in tmp_path.glob('*.log'))
+            for proc in people.values():
+                proc.stdin.close()
 
 
 def test_losing_the_scan_means_zero_velocity(tmp_path):
@@ -217,3 +278,56 @@ def test_losing_the_scan_means_zero_velocity(tmp_path):
             n = len(cmds)
             spin_until(executor, lambda: False, timeout_s=2.0)
             assert all(c.twist.linear.x == 0.0 for c in cmds[n:])
+
+
+BLIND_TREE = """\
+name: tree_velodyne
+description: The tree scenario seen by a laser blind within 0.9 m (a Velodyne's min_range).
+time_limit_s: 90
+goal_tolerance: 0.5
+start: {x: 0.0, y: 0.0, yaw: 0.0}
+goal: {x: 14.0, y: 0.0}
+lidar: {beams: 720, fov_deg: 360, range_min: 0.9, range_max: 30.0, height: 0.5, rate_hz: 10,
+        noise_std: 0.01, drop_close: true}
+obstacles:
+  - {name: tree, shape: cylinder, x: 7.0, y: 0.0, radius: 0.5, height: 4.0, kind: solid}
+"""
+
+
+def test_a_laser_blind_within_0_9_m_is_said_and_the_steps_still_stop_before_the_tree(tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    scenario = tmp_path / 'tree_velodyne.yaml'
+    scenario.write_text(BLIND_TREE)
+    with ros_context() as context, graph(tmp_path, scenario=str(scenario),
+                                         operator=False) as procs:
+        watcher = Watcher(context=context)
+        blind = {}
+
+        def heard(msg):
+            for status in msg.status:
+                if status.name.endswith('blind zone'):
+                    blind[status.name] = (status.level[0], status.message)
+        watcher.create_subscription(DiagnosticArray, 'diagnostics', heard, 50)
+        with executor_with(context, watcher) as executor:
+            def waiting_after(n):
+                return lambda: watcher.mode == 'WAITING_FOR_HELP' and len(
+                    [s for s in watcher.states if s.get('mode') == 'WAITING_FOR_HELP']) > n
+            assert spin_until(executor, waiting_after(0), timeout_s=120)
+            # Asked for help before the tree; told to drive into it, twice.
+            for n, words in ((1, 'go forward 4 meters'), (2, 'go forward 1 meter')):
+                spin_until(executor, lambda: False, timeout_s=1.0)
+                watcher.pubs['remove/instruction'].publish(String(data=words))
+                assert spin_until(executor, waiting_after(n), timeout_s=60), watcher.states[-3:]
+            spin_until(executor, lambda: not watcher.status['collided'] and len(blind) == 2,
+                       timeout_s=10)
+            status = watcher.status
+            assert all(alive(procs).values()), alive(procs)
+        policy = (tmp_path / 'policy.log').read_text()
+        costmap = (tmp_path / 'costmap_builder.log').read_text()
+    assert not status['collided'], f'{status}; {policy[-3000:]}'
+    assert policy.count('emergency stop: obstacle in the way of the steps') == 2, policy[-3000:]
+    assert status['distance_to_goal'] > 6.5 - 0.5     # still before the tree
+    assert blind['costmap_builder: blind zone'][0] == 1, blind
+    assert blind['policy: blind zone'][0] == 1, blind
+    assert 'ahead of the front bumper is blind' in costmap
+    assert 'cannot see' in policy

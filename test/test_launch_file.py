@@ -22,8 +22,8 @@ LAUNCH_FILE = REPO / 'launch' / 'remove_nav.launch.py'
 PACKAGE = 'remove_nav'
 # It reads instructions from its terminal, which ros2 launch does not give it.
 NOT_LAUNCHED = {'operator_console'}
-ARGUMENTS = {'use_sim', 'planner', 'scripted_operator', 'namespace', 'params_file',
-             'cmd_vel_topic', 'odom_topic', 'scan_topic', 'log_level'}
+ARGUMENTS = {'use_simulator', 'use_sim_time', 'planner', 'scripted_operator', 'namespace',
+             'params_file', 'cmd_vel_topic', 'odom_topic', 'scan_topic', 'log_level'}
 
 
 def _node_blocks(blocks):
@@ -179,8 +179,8 @@ MUTATIONS = {
                          "launched, but needs a terminal: ['operator_console']"),
     'missing parameter file': ("'config', 'remove_nav.yaml'", "'config', 'husky.yaml'",
                                'parameter file config/husky.yaml does not exist'),
-    'argument renamed': ("'use_sim', default_value", "'simulate', default_value",
-                         "launch arguments not declared: ['use_sim']"),
+    'argument renamed': ("'use_simulator', default_value", "'simulate', default_value",
+                         "launch arguments not declared: ['use_simulator']"),
     'entry point renamed': ('def generate_launch_description', 'def launch_description',
                             'no top-level generate_launch_description()'),
 }
@@ -279,3 +279,53 @@ def test_the_simulator_is_not_given_use_sim_time(source):
     # It makes sim time; on a frozen /clock its wall-clock lockstep wait would hang.
     text = ast.get_source_segment(source, calls[0])
     assert 'use_sim_time' not in text and 'parameters=[stream.name]' in text
+
+
+def _defaults(source):
+    """``{argument: default}`` of the launch file's DeclareLaunchArgument calls (as source)."""
+    defaults = {}
+    for call in ast.walk(ast.parse(source)):
+        if isinstance(call, ast.Call) and _called(call) == 'DeclareLaunchArgument':
+            keywords = {k.arg: k.value for k in call.keywords}
+            defaults[_string(call.args[0])] = ast.unparse(keywords['default_value'])
+    return defaults
+
+
+def _conditions_over(source, executable):
+    """The conditions (as source) of the Node starting ``executable`` and of its groups."""
+    def walk(node, conditions):
+        if isinstance(node, ast.Call):
+            keywords = {k.arg: k.value for k in node.keywords}
+            if 'condition' in keywords:
+                conditions = conditions + [ast.unparse(keywords['condition'])]
+            if _string(keywords.get('executable')) == executable:
+                return conditions
+        for child in ast.iter_child_nodes(node):
+            found = walk(child, conditions)
+            if found is not None:
+                return found
+        return None
+    return walk(ast.parse(source), [])
+
+
+def test_with_no_arguments_it_drives_the_robot_and_simulates_nothing(source):
+    # A Husky owner who forgets an argument gets the robot, never a simulator beside it.
+    defaults = _defaults(source)
+    assert defaults['use_simulator'] == "'false'"
+    assert defaults['scripted_operator'] == "'false'"
+    assert defaults['use_sim_time'] == "LaunchConfiguration('use_simulator')"
+    assert _conditions_over(source, 'husky_sim') == [
+        "IfCondition(LaunchConfiguration('use_simulator'))"]
+    assert _conditions_over(source, 'scripted_operator') == [
+        "IfCondition(LaunchConfiguration('use_simulator'))",
+        "IfCondition(LaunchConfiguration('scripted_operator'))"]
+    assert "IfCondition(LaunchConfiguration('use_simulator'))" not in ''.join(
+        _conditions_over(source, 'policy'))
+
+
+def test_a_simulator_started_by_default_is_caught(source):
+    broken = source.replace("'use_simulator', default_value='false'",
+                            "'use_simulator', default_value='true'", 1)
+    assert broken != source
+    with pytest.raises(AssertionError):
+        test_with_no_arguments_it_drives_the_robot_and_simulates_nothing(broken)

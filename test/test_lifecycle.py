@@ -123,7 +123,11 @@ def _wait(proc, timeout):
         pass
 
 
-def test_the_emergency_stop_holds_until_the_operator_says_resume(tmp_path):
+@pytest.mark.parametrize('stop, other', [('platform/emergency_stop', 'platform/safety_stop'),
+                                         ('platform/safety_stop', 'platform/emergency_stop')],
+                         ids=['emergency_stop', 'safety_stop'])
+def test_either_stop_holds_until_both_are_released_and_the_operator_says_resume(
+        tmp_path, stop, other):
     import json
 
     from std_msgs.msg import Bool, String
@@ -138,21 +142,33 @@ def test_the_emergency_stop_holds_until_the_operator_says_resume(tmp_path):
             latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
             base.create_subscription(String, 'remove/state',
                                      lambda m: states.append(json.loads(m.data)), latched)
-            estop = base.create_publisher(Bool, 'platform/emergency_stop', 10)
+            estop = base.create_publisher(Bool, stop, 10)
+            second = base.create_publisher(Bool, other, 10)
             words = base.create_publisher(String, 'remove/instruction', 10)
             with executor_with(context, base) as executor:
                 def moving():
                     return base.cmds and base.cmds[-1].twist.linear.x > 0.3
-                assert spin_until(executor, moving, timeout_s=60, every=base.tick)
+                assert spin_until(executor, lambda: moving() and estop.get_subscription_count()
+                                  and second.get_subscription_count(), timeout_s=60,
+                                  every=base.tick)
                 estop.publish(Bool(data=True))
-                pressed = time.monotonic()
+                pressed, sent = time.monotonic(), len(base.cmds)
                 assert spin_until(executor, lambda: base.cmds[-1].twist.linear.x == 0.0,
                                   timeout_s=5, every=base.tick)
                 stopped_in = time.monotonic() - pressed
+                # Within a tick: at most the one command already on its way before the zero.
+                assert sum(c.twist.linear.x > 0.0 for c in base.cmds[sent:]) <= 1
                 assert spin_until(executor, lambda: states and states[-1]['estop'],
                                   timeout_s=5, every=base.tick)
                 assert states[-1]['mode'] == 'WAITING_FOR_HELP'
+                assert stop.split('/')[-1].replace('_', ' ') in states[-1]['reason']
+                # The other stop pressed too, and this one released: still pressed.
+                second.publish(Bool(data=True))
+                spin_until(executor, lambda: False, timeout_s=0.5, every=base.tick)
                 estop.publish(Bool(data=False))
+                spin_until(executor, lambda: False, timeout_s=1.0, every=base.tick)
+                assert states[-1]['estop'] and not moving()
+                second.publish(Bool(data=False))
                 spin_until(executor, lambda: False, timeout_s=1.5, every=base.tick)
                 assert not states[-1]['estop'] and 'resume' in states[-1]['reason']
                 assert not moving(), 'released, it stays still by itself'
@@ -202,26 +218,119 @@ def test_waiting_it_falls_silent_on_cmd_vel_so_a_joystick_can_drive(tmp_path):
             _wait(proc, 5.0)
 
 
-def test_every_node_reports_on_diagnostics(tmp_path):
+def test_every_node_reports_on_diagnostics_in_the_robots_namespace(tmp_path):
     from diagnostic_msgs.msg import DiagnosticArray
 
-    with graph(tmp_path, scenario='tree') as procs, ros_context() as context:
+    # Where Clearpath's aggregator listens on a Husky: <namespace>/diagnostics.
+    with graph(tmp_path, scenario='tree', namespace='a200_0000') as procs, \
+            ros_context() as context:
         probe = Node('probe', context=context)
-        seen = {}
+        seen, global_ = {}, []
 
         def heard(msg):
             for status in msg.status:
                 seen[status.name] = (status.level[0], status.message,
                                      {v.key: v.value for v in status.values})
-        probe.create_subscription(DiagnosticArray, '/diagnostics', heard, 50)
+        probe.create_subscription(DiagnosticArray, '/a200_0000/diagnostics', heard, 50)
+        probe.create_subscription(DiagnosticArray, '/diagnostics', global_.append, 50)
         wanted = {'policy: mode', 'policy: model', 'policy: odom', 'policy: costmap',
                   'costmap_builder: scan', 'uncertainty_monitor: detector',
-                  'language_feedback: language model', 'husky_sim: simulation'}
+                  'language_feedback: language model', 'husky_sim: simulation',
+                  'scripted_operator: operator'}
         with executor_with(context, probe) as executor:
             assert spin_until(executor, lambda: wanted <= set(seen), timeout_s=60), \
                 sorted(seen)
+            assert global_ == [], 'nothing on the global /diagnostics'
             # Running: the inputs are fresh, the model loaded, the language model off here.
             assert spin_until(executor, lambda: seen['policy: odom'][0] == 0, timeout_s=20)
         assert all(p.poll() is None for p in procs.values())
     assert 'members loaded' in seen['policy: model'][1]
     assert seen['language_feedback: language model'][2]['state'] == 'off'
+
+
+class Platform(Node):
+    """A robot's own odometry publisher (Clearpath's ekf_node), in the namespace a200_0000."""
+
+    def __init__(self, **kwargs):
+        super().__init__('ekf_node', namespace='a200_0000', **kwargs)
+        self.odom_pub = self.create_publisher(Odometry, 'odom', 10)
+
+    def tick(self):
+        now = self.get_clock().now().nanoseconds * 1e-9
+        self.odom_pub.publish(conversions.odometry_msg(0.0, 0.0, 0.0, 0.0, 0.0, now))
+
+
+@pytest.mark.parametrize('name', ['husky_sim', 'scripted_operator'])
+def test_a_simulator_refuses_to_start_beside_a_robot(tmp_path, name):
+    with ros_context() as context:
+        platform = Platform(context=context)
+        with executor_with(context, platform) as executor:
+            spin_until(executor, lambda: False, timeout_s=0.5, every=platform.tick)
+            proc = start(name, log_dir=tmp_path, namespace='a200_0000')
+            try:
+                spin_until(executor, lambda: proc.poll() is not None, timeout_s=30,
+                           every=platform.tick)
+            finally:
+                if proc.poll() is None:
+                    proc.kill()
+    log = (tmp_path / f'{name}.log').read_text()
+    assert proc.returncode == 2, log
+    assert 'refuses to run: /a200_0000/ekf_node publishes /a200_0000/odom' in log, log
+    assert 'Traceback' not in log
+
+
+def test_a_simulator_stops_when_a_robot_appears_beside_it(tmp_path):
+    proc = start('husky_sim', log_dir=tmp_path, namespace='a200_0000')
+    try:
+        with ros_context() as context:
+            probe = Node('probe', context=context)
+            heard = []
+            probe.create_subscription(Odometry, '/a200_0000/odom', heard.append, 10)
+            with executor_with(context, probe) as executor:
+                assert spin_until(executor, lambda: heard, timeout_s=30), 'the sim never ran'
+            platform = Platform(context=context)
+            with executor_with(context, platform) as executor:
+                spin_until(executor, lambda: proc.poll() is not None, timeout_s=10,
+                           every=platform.tick)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    log = (tmp_path / 'husky_sim.log').read_text()
+    assert proc.returncode == 2 and 'refuses to run' in log, log
+
+
+def test_the_stack_warns_about_another_navigator_in_its_namespace(tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseStamped, TwistStamped
+
+    procs = {name: start(name, 'use_sim_time:=false', log_dir=tmp_path, namespace='a200_0000')
+             for name in ('policy', 'costmap_builder')}
+    try:
+        with ros_context() as context:
+            # Nav2 in the same namespace: bt_navigator takes goal_pose, the velocity smoother
+            # drives cmd_vel.
+            nav2 = Node('bt_navigator', namespace='a200_0000', context=context)
+            nav2.create_subscription(PoseStamped, 'goal_pose', lambda _: None, 10)
+            smoother = Node('velocity_smoother', namespace='a200_0000', context=context)
+            smoother.create_publisher(TwistStamped, 'cmd_vel', 10)
+            seen = {}
+
+            def heard(msg):
+                for status in msg.status:
+                    seen[status.name] = (status.level[0], status.message)
+            nav2.create_subscription(DiagnosticArray, 'diagnostics', heard, 50)
+            with executor_with(context, nav2, smoother) as executor:
+                def warned(name):
+                    return seen.get(f'{name}: navigators', (0,))[0] == 1
+                assert spin_until(executor, lambda: warned('policy') and
+                                  warned('costmap_builder'), timeout_s=60), seen
+    finally:
+        for proc in procs.values():
+            proc.send_signal(signal.SIGINT)
+            _wait(proc, 5.0)
+    for name in ('policy', 'costmap_builder'):
+        message = seen[f'{name}: navigators'][1]
+        assert '/a200_0000/bt_navigator subscribes to /a200_0000/goal_pose' in message
+        assert '/a200_0000/velocity_smoother publishes /a200_0000/cmd_vel' in message
+        log = (tmp_path / f'{name}.log').read_text()
+        assert log.count('another navigator shares this namespace') == 1, log

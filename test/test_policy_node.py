@@ -1,5 +1,6 @@
 """The policy node's RE-MOVE loop over real rclpy and DDS, in-process."""
 
+import itertools
 import json
 import math
 import time
@@ -188,7 +189,7 @@ def test_a_cost_map_that_cannot_be_used_is_ignored_and_the_last_good_one_guards(
                                                 map_origin(CFG), robot.now())
     too_short = conversions.occupancy_grid_msg(np.zeros(size * size - 7, np.int8), size, size,
                                                CFG.resolution, map_origin(CFG), robot.now())
-    bad = iter([wrong_size, too_short] * 100)
+    bad = itertools.cycle([wrong_size, too_short])
 
     def bad_maps_only():
         robot.tick(send_map=False)

@@ -138,7 +138,7 @@ class _Probe:
         n.create_subscription(OccupancyGrid, Topic.COSTMAP, self._map, 10)
         n.create_subscription(String, Topic.STATE, self._state, latched)
         n.create_subscription(Odometry, Topic.ODOM, self._odom, 10)
-        n.create_subscription(DiagnosticArray, '/diagnostics', self._diagnostics, 10)
+        n.create_subscription(DiagnosticArray, 'diagnostics', self._diagnostics, 10)
 
     def _cmd(self, msg):
         if self.measuring and self.mode == Mode.NAVIGATING:

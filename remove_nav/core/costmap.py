@@ -17,7 +17,13 @@ Layout, shared by every layer and by the published ``nav_msgs/OccupancyGrid``:
 
 Laser input follows REP-117: ``NaN`` is ignored, ``+inf`` is "no return" (free), ``-inf`` is
 "too close" (an obstacle at ``range_min``), finite values outside ``[range_min, range_max]``
-are not obstacles. Beam ``i`` points at ``angle_min + i * angle_increment``; the beam count
+are not obstacles.
+
+The blind zone: a laser sees nothing closer than its ``range_min`` (a Velodyne's driver drops
+returns within 0.9 m). What a scan cannot see, it cannot clear: an obstacle seen before stays
+in the map, carried along by odometry, for as long as it lies in the blind zone, and goes
+only when a scan can see its place again (as Nav2's obstacle layer clears by ray tracing
+only). So an obstacle the robot drives up to stays in front of its emergency stop. Beam ``i`` points at ``angle_min + i * angle_increment``; the beam count
 is ``len(ranges)``, never derived from ``angle_max``, whose published value does not always
 reconcile (velodyne_laserscan). Inputs that cannot be used raise :class:`ScanError` and leave
 the builder exactly as it was, so the previous map stays valid.
@@ -169,6 +175,29 @@ def occupancy_values_to_costmap(values, config: CostmapConfig) -> np.ndarray:
         size, size)
 
 
+UNKNOWN = -1
+"""``OccupancyGrid`` value of a cell no scan can see: it lies in the laser's blind zone."""
+
+
+def blind_depth_ahead(values, config: CostmapConfig, half_length: float, half_width: float,
+                      depth: float) -> float:
+    """
+    How far into the zone ahead of the chassis (``depth`` beyond the front bumper, as wide as
+    the chassis) the published map is blind: the farthest :data:`UNKNOWN` cell of the zone,
+    measured from the bumper [m]; 0 when the sensor sees all of it.
+    """
+    values = np.asarray(values).reshape(config.size_cells, config.size_cells)
+    xs, ys = cell_centres(config)
+    half = 0.5 * config.resolution
+    cols = (xs + half > half_length) & (xs - half < half_length + depth)
+    rows = np.abs(ys) - half < half_width
+    zone = values[np.ix_(rows, cols)] == UNKNOWN
+    if not zone.any():
+        return 0.0
+    far = xs[cols][zone.any(axis=0)].max() + half
+    return float(min(far - half_length, depth))
+
+
 def obstacle_layer_from_occupancy(values, config: CostmapConfig) -> np.ndarray:
     """
     The obstacle layer back from ``OccupancyGrid.data``, as made by
@@ -303,6 +332,8 @@ class CostmapBuilder:
         self._kernel = _disc_kernel(self.config.inflation_radius / self.config.resolution)
         self._beams_key = None
         self._beams = None
+        self._blind_key = None
+        self._blind = None
         self.reset()
 
     def reset(self):
@@ -316,6 +347,8 @@ class CostmapBuilder:
         self._obstacle = None
         self._distance = None
         self._stamp = None
+        self._seen = np.zeros((0, 2))       # the last map's obstacle points, odom frame [m]
+        self.remembered = 0                 # how many of them the blind zone kept
 
     @property
     def grid(self) -> Optional[np.ndarray]:
@@ -385,7 +418,9 @@ class CostmapBuilder:
         reach = min(range_max, self._half_diagonal + math.hypot(lx, ly))
         hit = (r >= range_min) & (r <= reach)
         r_hit = r[hit]
-        obstacle = self._mark(r_hit * cos_beam[hit] + lx, r_hit * sin_beam[hit] + ly)
+        x, y = r_hit * cos_beam[hit] + lx, r_hit * sin_beam[hit] + ly
+        x, y = self._remember(x, y, robot_pose, (lx, ly), range_min)
+        obstacle = self._mark(x, y)
         distance = self._distance_to(goal_x, goal_y)
         grid = np.float32(cfg.obstacle_weight) * obstacle
         grid += np.float32(cfg.distance_weight) * distance
@@ -394,6 +429,40 @@ class CostmapBuilder:
         if stamp is not None:
             self._stamp = stamp
         return grid
+
+    def _remember(self, x, y, robot_pose, laser_xy, range_min):
+        """
+        The scan's obstacle points ``(x, y)`` in ``base_link`` and those of the last map that
+        now lie in the blind zone (closer than ``range_min`` to the laser), which this scan
+        cannot have cleared; keeps them all, in the odom frame, for the next scan.
+        """
+        px, py, yaw = _finite_tuple(robot_pose, 3, 'robot_pose', '(x [m], y [m], yaw [rad])')
+        c, s = math.cos(yaw), math.sin(yaw)
+        if range_min > 0.0 and len(self._seen):
+            dx, dy = self._seen[:, 0] - px, self._seen[:, 1] - py
+            bx, by = c * dx + s * dy, -s * dx + c * dy
+            blind = np.hypot(bx - laser_xy[0], by - laser_xy[1]) < range_min
+            self.remembered = int(blind.sum())
+            x, y = np.concatenate([x, bx[blind]]), np.concatenate([y, by[blind]])
+        else:
+            self.remembered = 0
+        near = (np.abs(x) <= self._half_diagonal) & (np.abs(y) <= self._half_diagonal)
+        x, y = x[near], y[near]
+        self._seen = np.stack([px + c * x - s * y, py + s * x + c * y], axis=1)
+        return x, y
+
+    def blind_cells(self, range_min, laser_pose=None) -> np.ndarray:
+        """
+        ``(L, L)`` bool: the cells whose centres lie closer than ``range_min`` to the laser,
+        which no scan can see (REP-117's ``range_min``; ``laser_pose`` as in :meth:`update`).
+        """
+        lx, ly = (0.0, 0.0) if laser_pose is None else laser_pose[:2]
+        key = (float(range_min), float(lx), float(ly))
+        if key != self._blind_key:
+            self._blind = np.hypot(self._xc - np.float32(lx),
+                                   self._yc - np.float32(ly)) < np.float32(range_min)
+            self._blind_key = key
+        return self._blind
 
     def compose(self, obstacle_layer, robot_pose, goal) -> np.ndarray:
         """

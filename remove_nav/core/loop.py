@@ -264,10 +264,14 @@ class RemoveLoop:
             return self._set(Mode.NAVIGATING, 'new goal', t)
         return None
 
-    def on_estop(self, pressed: bool, t: float) -> Optional[Transition]:
+    def on_estop(self, pressed: bool, t: float,
+                 what: str = 'emergency stop') -> Optional[Transition]:
         """
-        The platform's emergency stop (``platform/emergency_stop``): while pressed, zero and
-        nothing else; after release the robot stays still until the operator says "resume".
+        The platform's stops (``platform/emergency_stop``, ``platform/safety_stop``), pressed
+        when either is: while pressed, zero and nothing else; after release the robot stays
+        still until the operator says "resume".
+
+        :param what: the stop that changed, for the reason ("safety stop pressed").
         """
         pressed = bool(pressed)
         if pressed == self.estop:
@@ -275,10 +279,10 @@ class RemoveLoop:
         self.estop = pressed
         if pressed:
             self._estop_latched = True
-            self.body.executor.cancel('emergency stop pressed')
-            return self._set(Mode.WAITING_FOR_HELP, 'emergency stop pressed', t)
+            self.body.executor.cancel(f'{what} pressed')
+            return self._set(Mode.WAITING_FOR_HELP, f'{what} pressed', t)
         return self._set(Mode.WAITING_FOR_HELP,
-                         'emergency stop released: say "resume" to go on', t)
+                         f'{what} released: say "resume" to go on', t)
 
     def on_help_request(self, request: dict, t: float) -> Optional[Transition]:
         """The monitor asked for help: stop and wait (ignored unless the policy drives)."""

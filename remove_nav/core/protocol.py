@@ -9,6 +9,7 @@ looks the same whether it was published live, reproduced in-process or replayed 
 import enum
 import json
 import math
+import re
 from typing import Any, Mapping, Optional, Sequence, Tuple
 
 
@@ -47,6 +48,7 @@ class Topic:
     STATE = 'remove/state'
     SIM_STATUS = 'remove/sim/status'
     EMERGENCY_STOP = 'platform/emergency_stop'
+    SAFETY_STOP = 'platform/safety_stop'
     MARKERS = 'remove/markers'
 
 
@@ -162,20 +164,56 @@ def encode(payload: Mapping[str, Any]) -> str:
     return json.dumps(payload, separators=(',', ':'), allow_nan=False)
 
 
+MAX_PAYLOAD_CHARS = 65536
+"""Longest JSON text :func:`decode` parses: the largest payload of the protocol is a few kB."""
+
+MAX_NESTING = 32
+"""Deepest nesting of arrays and objects :func:`decode` parses (the protocol's is 3)."""
+
+_STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
+_BRACKET = re.compile(r'[\[\]{}]')
+
+
+def too_deep(text: str, limit: int = MAX_NESTING) -> bool:
+    """
+    Whether the arrays and objects of a JSON text nest more than ``limit`` deep.
+
+    Brackets inside strings do not count. It is checked before parsing because Python's
+    parser recurses once per level: ``'[' * 10000`` raises ``RecursionError``, which would
+    end a node.
+    """
+    if text.count('[') + text.count('{') <= limit:
+        return False
+    depth = 0
+    for bracket in _BRACKET.finditer(_STRING.sub('', text)):
+        depth += 1 if bracket.group() in '[{' else -1
+        if depth > limit:
+            return True
+    return False
+
+
 def decode(text: str, schema: Optional[str] = None) -> dict:
     """
-    A payload from JSON text.
+    A payload from JSON text, whoever sent it: anything on the robot's DDS domain can publish.
 
     :param schema: the required ``"schema"`` value, or None to accept any object.
-    :raises ValueError: with a reason a person can act on (not JSON, not an object, wrong
-        or missing schema).
+    :raises ValueError: with a reason a person can act on (not text, too long, nested too
+        deep, not JSON, not an object, wrong or missing schema); never anything else.
     """
+    if not isinstance(text, str):
+        raise ValueError(f'expected JSON text, got {type(text).__name__}')
+    if len(text) > MAX_PAYLOAD_CHARS:
+        raise ValueError(f'{len(text)} characters, more than the {MAX_PAYLOAD_CHARS} a '
+                         f'payload may have: {text[:40]!r}...')
+    if too_deep(text):
+        raise ValueError(f'arrays or objects nested more than {MAX_NESTING} deep: '
+                         f'{text[:40]!r}...')
     try:
         payload = json.loads(text)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f'not JSON ({exc}): {str(text)[:80]!r}') from None
+    except (TypeError, ValueError, RecursionError) as exc:
+        raise ValueError(f'not JSON ({exc}): {text[:80]!r}') from None
     if not isinstance(payload, dict):
         raise ValueError(f'expected a JSON object, got {type(payload).__name__}')
     if schema is not None and payload.get('schema') != schema:
-        raise ValueError(f'expected schema {schema!r}, got {payload.get("schema")!r}')
+        raise ValueError(f'expected schema {schema!r}, got {str(payload.get("schema"))[:80]!r}')
     return payload

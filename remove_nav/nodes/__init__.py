@@ -6,8 +6,10 @@ import os
 import re
 import signal
 import sys
+import time
+from typing import List
 
-from remove_nav.core.settings import ConfigError
+from remove_nav.core.settings import ConfigError, setting
 
 
 class Reasons:
@@ -34,6 +36,21 @@ class Reasons:
             return None
         self.clear(key)
         return value
+
+    def guard(self, key, what, callback):
+        """
+        ``callback`` for a subscription to a topic anyone may publish on: a message it
+        cannot handle, whatever the reason, is warned about (once) and dropped, and the node
+        goes on. (The decoders say why in words; this is the net under them.)
+        """
+        def guarded(msg):
+            try:
+                callback(msg)
+            except Exception as exc:  # noqa: B902 one message must never end the node
+                self.warn(key, f'{what} ignored: {type(exc).__name__}: {exc}'[:300])
+            else:
+                self.clear(key)
+        return guarded
 
 
 class Readers:
@@ -118,22 +135,35 @@ OK, WARN, ERROR = 0, 1, 2
 """``diagnostic_msgs/DiagnosticStatus`` levels."""
 
 
+def diagnostics_setting():
+    """The ``diagnostics_topic`` parameter every node has."""
+    return setting('diagnostics', 'Topic of the node\'s DiagnosticArray, once a second. '
+                   'Relative, so it lands in the robot\'s namespace, where Clearpath\'s '
+                   'diagnostics aggregator listens (/a200_0000/diagnostics); /diagnostics '
+                   'for the global topic of a robot without a namespace.', read_only=True)
+
+
 class Diagnostics:
     """
-    ``/diagnostics`` for a node, once a second of wall time, the way Clearpath's diagnostics
+    ``diagnostics`` for a node, once a second of wall time, the way Clearpath's diagnostics
     aggregator and ``rqt_robot_monitor`` read them: one status per check, named
     ``<node>: <check>``, with its level, a message and key/value pairs.
+
+    The topic is relative: in the namespace ``a200_0000`` it is ``/a200_0000/diagnostics``,
+    which Clearpath's ``clearpath_diagnostics`` aggregator reads (it remaps ``/diagnostics``
+    to ``diagnostics`` in the robot's namespace).
 
     :param node: the node.
     :param checks: called for each publication; returns ``[(check, level, message,
         {key: value})]``.
+    :param topic: the node's ``diagnostics_topic``.
     """
 
-    def __init__(self, node, checks, period_s: float = 1.0):
+    def __init__(self, node, checks, period_s: float = 1.0, topic: str = 'diagnostics'):
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.clock import Clock, ClockType
         self.node, self.checks = node, checks
-        self.pub = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.pub = node.create_publisher(DiagnosticArray, topic, 10)
         # Wall time: a frozen /clock must not silence them.
         node.create_timer(period_s, self.publish, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -147,6 +177,112 @@ class Diagnostics:
             status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
             array.status.append(status)
         self.pub.publish(array)
+
+
+DRIVER = 'policy'
+"""The one node of the stack that publishes ``cmd_vel``."""
+
+GOAL_READERS = frozenset({'policy', 'costmap_builder', 'dwa_baseline'})
+"""The nodes of the stack that subscribe to ``goal_pose``."""
+
+
+def other_navigators(node) -> List[str]:
+    """
+    Who else in the node's namespace drives ``cmd_vel`` or takes ``goal_pose`` (graph
+    introspection): Nav2's ``bt_navigator`` takes ``goal_pose`` and its controller (through
+    the velocity smoother) drives ``cmd_vel``, so two navigators would answer one RViz goal
+    and fight over the base.
+
+    :return: one phrase per node found, e.g. ``/a200_0000/bt_navigator subscribes to
+        /a200_0000/goal_pose``; empty when the stack is alone.
+    """
+    from remove_nav.core.protocol import Topic
+    namespace = node.get_namespace()
+    found = []
+    cmd_vel = node.resolve_topic_name(Topic.CMD_VEL)
+    for info in node.get_publishers_info_by_topic(cmd_vel):
+        if info.node_name != UNKNOWN_NODE and (info.node_name, info.node_namespace) != (
+                DRIVER, namespace):
+            found.append(f'{_node_path(info)} publishes {cmd_vel}')
+    goal = node.resolve_topic_name(Topic.GOAL)
+    for info in node.get_subscriptions_info_by_topic(goal):
+        ours = info.node_name == UNKNOWN_NODE or info.node_namespace == namespace and (
+            info.node_name in GOAL_READERS or info.node_name.startswith('_'))
+        if not ours:
+            found.append(f'{_node_path(info)} subscribes to {goal}')
+    return sorted(set(found))
+
+
+def _node_path(info) -> str:
+    return f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+
+
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
+"""What the graph says of an endpoint whose node discovery has not yet named."""
+
+
+class Refused(RuntimeError):
+    """This node must not run here (say why in words); :func:`run_node` exits with status 2."""
+
+
+def foreign_publishers(node, topics, allowed=()) -> List[str]:
+    """
+    Publishers of ``topics`` (resolved by ``node``, so its namespace and remappings apply)
+    other than ``node`` itself and the nodes named in ``allowed`` of its namespace.
+
+    :return: one phrase per publisher, e.g. ``/a200_0000/ekf_node publishes
+        /a200_0000/odom``.
+    """
+    ours = {node.get_name(), *allowed}
+    found = []
+    for name in topics:
+        topic = node.resolve_topic_name(name)
+        for info in node.get_publishers_info_by_topic(topic):
+            if info.node_name == UNKNOWN_NODE:
+                continue          # discovered, but not yet whose: known a moment later
+            if info.node_namespace == node.get_namespace() and info.node_name in ours:
+                continue
+            found.append(f'{_node_path(info)} publishes {topic}')
+    return sorted(set(found))
+
+
+def refuse_beside_a_platform(node, topics=('odom', 'scan'), allowed=(), wait_s: float = 0.0):
+    """
+    Raise :class:`Refused` when something else already publishes odometry or scans in the
+    node's namespace: a simulated robot (or a scripted person) must never stand in beside a
+    real one, whose base would then be driven from a made-up world.
+
+    :param wait_s: first watch the graph this long [s, wall clock]: discovery takes a moment,
+        and a platform that is not yet seen cannot be refused.
+    """
+    deadline = time.monotonic() + wait_s
+    while True:
+        found = foreign_publishers(node, topics, allowed)
+        if found:
+            raise Refused(
+                f'{node.get_name()} refuses to run: {"; ".join(found)}. A robot (or another '
+                'simulator) already publishes odometry or scans in this namespace, and this '
+                'node would answer for a world that is not there. On the robot, launch '
+                'without use_simulator:=true (docs/husky.md).')
+        if time.monotonic() >= deadline:
+            return
+        time.sleep(0.05)
+
+
+def navigators_check(node, reasons):
+    """
+    The ``navigators`` diagnostics entry, warning once in the log about each new finding.
+    """
+    found = other_navigators(node)
+    if not found:
+        reasons.clear('navigators')
+        return 'navigators', OK, 'no other navigator in this namespace', {}
+    text = '; '.join(found)
+    reasons.warn('navigators', f'another navigator shares this namespace: {text}. Both would '
+                               'take goals and drive cmd_vel: remap one of them (docs/husky.md, '
+                               '"Beside Nav2")')
+    return 'navigators', WARN, f'another navigator in this namespace: {text}', {
+        'found': text}
 
 
 def age_check(what: str, stamp, now: float, timeout_s: float):
@@ -224,15 +360,23 @@ def run_node(factory, name, args=None, startup_errors=(), events: bool = True):
         rclpy.logging.get_logger(name).error(f'cannot start: {startup_message(exc)}')
         rclpy.try_shutdown()
         raise SystemExit(2)
+    except Refused as exc:
+        rclpy.logging.get_logger(name).error(str(exc))
+        rclpy.try_shutdown()
+        raise SystemExit(2)
     # rclpy's EventsExecutor (C++, shipped with Jazzy's rclpy): no wait set rebuilt per
     # callback; see the README for what it saves.
     executor = EventsExecutor() if EVENTS_EXECUTOR and events else SingleThreadedExecutor()
     executor.add_node(node)
+    status = 0
     try:
         while not stopping and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Refused as exc:
+        node.get_logger().error(str(exc))
+        status = 2
     finally:
         for sig in previous:
             signal.signal(sig, signal.SIG_IGN)
@@ -248,4 +392,4 @@ def run_node(factory, name, args=None, startup_errors=(), events: bool = True):
     sys.stdout.flush()
     sys.stderr.flush()
     ctypes.CDLL(None).fflush(None)     # C stdio (rcutils' log lines) buffers into a file
-    os._exit(0)
+    os._exit(status)

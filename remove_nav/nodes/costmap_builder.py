@@ -3,12 +3,19 @@
 
 Subscribes ``scan`` (sensor-data QoS), ``odom`` and ``goal_pose`` (transient local, frame
 ``odom``); publishes ``remove/costmap`` (``nav_msgs/OccupancyGrid``, frame ``base_link``, costs
-0..100). A scan that cannot be used (REP-117 violations, stale, from the future, going
-backwards), or that arrives before odometry and a goal, is logged once with the reason and
-produces no map, so the policy, seeing no fresh map, stops the robot.
+0..100, -1 for the cells of the laser's blind zone that hold nothing remembered). A scan that
+cannot be used (REP-117 violations, stale, from the future, going backwards), or that arrives
+before odometry and a goal, is logged once with the reason and produces no map, so the policy,
+seeing no fresh map, stops the robot.
+
+The blind zone, from the scan's ``range_min`` and the laser mount: when it reaches past the
+Husky's front bumper the node says so at the first scan and on ``diagnostics`` (WARN); what
+it saw there stays in the map until a scan can see the place again
+(:mod:`remove_nav.core.costmap`).
 """
 
 import dataclasses
+import math
 
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
@@ -17,11 +24,13 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 
 from remove_nav import conversions
+from remove_nav.core import husky
 from remove_nav.core.costmap import (CostmapBuilder, CostmapConfig, costmap_to_occupancy_values,
-                                     map_origin, ScanError)
+                                     map_origin, ScanError, UNKNOWN)
 from remove_nav.core.protocol import Topic
 from remove_nav.core.settings import setting, Settings
-from remove_nav.nodes import age_check, Diagnostics, OK, Readers, Reasons, run_node
+from remove_nav.nodes import (age_check, Diagnostics, diagnostics_setting, navigators_check, OK,
+                              Readers, Reasons, run_node, WARN)
 from remove_nav.params import declare_settings
 
 
@@ -42,6 +51,7 @@ class CostmapNodeConfig(Settings):
     laser_yaw: float = setting(0.0, 'Laser frame heading in base_link [rad].', low=-3.1416,
                                high=3.1416)
     costmap: CostmapConfig = setting(CostmapConfig(), 'The local cost map.')
+    diagnostics_topic: str = diagnostics_setting()
 
     @property
     def laser_pose(self):
@@ -58,10 +68,13 @@ class CostmapBuilderNode(Node):
         self.config = declare_settings(self, CostmapNodeConfig)
         self.builder = CostmapBuilder(self.config.costmap)
         self.reasons = Reasons(self.get_logger())
+        self._graph_reasons = Reasons(self.get_logger())     # what else is in the graph
         self._goal = None
         self.maps_published = 0
         self._scan_stamp = None
-        self.diagnostics = Diagnostics(self, self._diagnose)
+        self._blind = None          # (range_min [m], reach ahead of base_link [m]) last seen
+        self.diagnostics = Diagnostics(self, self._diagnose,
+                                       topic=self.config.diagnostics_topic)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.publisher = self.create_publisher(OccupancyGrid, Topic.COSTMAP, 10)
         self.create_subscription(LaserScan, Topic.SCAN, self._on_scan, qos_profile_sensor_data)
@@ -83,12 +96,42 @@ class CostmapBuilderNode(Node):
         odom = self._odom.get()
         odom = odom[1] if odom is not None else None
         return [('scan',) + age_check('scan', self._scan_stamp, now, timeout),
+                self._blind_check(),
                 ('odom',) + age_check('odometry', odom, now, timeout),
                 ('costmap', OK, f'{self.maps_published} cost maps published',
-                 {'goal': self._goal})]
+                 {'goal': self._goal}),
+                navigators_check(self, self._graph_reasons)]
+
+    def _blind_check(self):
+        if self._blind is None:
+            return 'blind zone', OK, 'no scan yet', {}
+        range_min, reach = self._blind
+        beyond = reach - husky.HALF_LENGTH
+        values = {'range_min': f'{range_min:.3f}', 'blind_ahead_of_bumper': f'{max(beyond, 0):.3f}'}
+        if beyond <= 0.0:
+            return 'blind zone', OK, f'the laser sees from {range_min:.2f} m: all around ' \
+                                     'the chassis', values
+        return 'blind zone', WARN, (
+            f'the laser sees nothing closer than {range_min:.2f} m (its range_min): '
+            f'{beyond:.2f} m ahead of the front bumper is blind; what was seen there stays in '
+            'the map until a scan sees the place again, but something that enters it unseen '
+            'is not in the map'), values
+
+    def _note_blind_zone(self, range_min):
+        """Say once (and again if it changes) when the blind zone reaches past the bumper."""
+        lx, ly, _ = self.config.laser_pose or (0.0, 0.0, 0.0)
+        reach = lx + math.sqrt(range_min ** 2 - ly ** 2) if range_min > abs(ly) else -math.inf
+        if self._blind is not None and self._blind[0] == range_min:
+            return
+        self._blind = (range_min, reach)
+        _, level, message, _ = self._blind_check()
+        if level != OK:
+            self.get_logger().warn(f'{message} (docs/husky.md, "3D LiDAR")')
 
     def _on_scan(self, msg):
         self._scan_stamp = conversions.to_seconds(msg.header.stamp)
+        if math.isfinite(msg.range_min) and msg.range_min >= 0.0:
+            self._note_blind_zone(float(msg.range_min))
         odom = self._odom.get()
         if odom is None or self._goal is None:
             missing = ' and '.join(n for n, v in (('odometry', odom), ('a goal', self._goal))
@@ -113,9 +156,14 @@ class CostmapBuilderNode(Node):
             return
         self.reasons.clear()
         cfg = self.config.costmap
+        values = costmap_to_occupancy_values(grid, cfg)
+        # What the laser cannot see is unknown, unless something seen before is kept there.
+        unseen = self.builder.blind_cells(msg.range_min, self.config.laser_pose) & (
+            self.builder.obstacle_layer == 0.0)
+        values[unseen.reshape(-1)] = UNKNOWN
         self.publisher.publish(conversions.occupancy_grid_msg(
-            costmap_to_occupancy_values(grid, cfg), cfg.size_cells, cfg.size_cells,
-            cfg.resolution, map_origin(cfg), stamp, self.config.base_frame))
+            values, cfg.size_cells, cfg.size_cells, cfg.resolution, map_origin(cfg), stamp,
+            self.config.base_frame))
         self.maps_published += 1
 
     def destroy_node(self):

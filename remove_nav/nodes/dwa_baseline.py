@@ -27,7 +27,8 @@ from remove_nav.core.dwa import DWAConfig, DWAPlanner, scan_points
 from remove_nav.core.safety import velocity_limit
 from remove_nav.core.settings import setting, Settings
 from remove_nav.core.protocol import Mode, state_payload, Topic
-from remove_nav.nodes import Reasons, run_node, stop_before_exit
+from remove_nav.nodes import (age_check, Diagnostics, diagnostics_setting, OK, Reasons, run_node,
+                              stop_before_exit, WARN)
 from remove_nav.params import declare_settings
 
 BLOCKED = 'BLOCKED'
@@ -55,6 +56,7 @@ class DWANodeConfig(Settings):
     base_frame: str = setting('base_link', 'Robot body frame, the scan\'s frame (REP-105).',
                               read_only=True)
     dwa: DWAConfig = setting(DWAConfig(), 'The planner.')
+    diagnostics_topic: str = diagnostics_setting()
 
 
 class DWABaselineNode(Node):
@@ -81,6 +83,7 @@ class DWABaselineNode(Node):
         self.create_subscription(PoseStamped, Topic.GOAL, self._on_goal, 10)
         self.create_timer(1.0 / cfg.control_hz, self._on_tick)
         self._set_mode(IDLE, 'no goal yet')
+        self.diagnostics = Diagnostics(self, self._diagnose, topic=cfg.diagnostics_topic)
         d = cfg.dwa
         self.get_logger().info(
             f'dwa_baseline: {d.vx_samples} x {d.vtheta_samples} samples over {d.sim_time:g} s, '
@@ -98,6 +101,14 @@ class DWABaselineNode(Node):
         payload = dict(state_payload(mode, self.mode_since, reason, self._goal),
                        planner='dwa')
         self.state_pub.publish(conversions.json_msg(payload))
+
+    def _diagnose(self):
+        cfg, now = self.config, self.now()
+        odom = self._odom[2] if self._odom is not None else None
+        return [('mode', WARN if self.mode == BLOCKED else OK,
+                 f'{self.mode}: {self.mode_reason}', {'mode': self.mode, 'goal': self._goal}),
+                ('odom',) + age_check('odometry', odom, now, cfg.odom_timeout_s),
+                ('scan',) + age_check('scan', self._scan_stamp, now, cfg.scan_timeout_s)]
 
     def _send(self, v, omega):
         d = self.config.dwa

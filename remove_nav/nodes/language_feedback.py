@@ -33,7 +33,8 @@ from remove_nav.core.language.grounding import View
 from remove_nav.core import protocol
 from remove_nav.core.protocol import HELP_REQUEST_SCHEMA, Topic
 from remove_nav.core.settings import setting, Settings
-from remove_nav.nodes import Diagnostics, OK, Readers, run_node, WARN
+from remove_nav.nodes import (Diagnostics, diagnostics_setting, OK, Readers, Reasons, run_node,
+                              WARN)
 from remove_nav.params import declare_settings
 
 YES = re.compile(r"^\s*(yes|y|yeah|yep|ok|okay|confirm(ed)?|go ahead|do it|execute|correct|"
@@ -58,6 +59,7 @@ class LanguageNodeConfig(Settings):
              'remove/costmap no older than this [s]; older or none: the answer asks how far.',
         low=0.1, high=60.0)
     translator: TranslatorSettings = setting(TranslatorSettings(), 'How text becomes steps.')
+    diagnostics_topic: str = diagnostics_setting()
 
 
 class LanguageFeedbackNode(Node):
@@ -79,15 +81,18 @@ class LanguageFeedbackNode(Node):
         self._queue = queue.Queue(maxsize=cfg.queue_size)
         self.sequence_pub = self.create_publisher(String, Topic.ACTION_SEQUENCE, 10)
         self.feedback_pub = self.create_publisher(String, Topic.FEEDBACK, 10)
-        self.create_subscription(String, Topic.INSTRUCTION, self._on_instruction, 100)
-        self.create_subscription(String, Topic.HELP_REQUEST, self._on_help, 10)
+        self.reasons = Reasons(self.get_logger())
+        self.create_subscription(String, Topic.INSTRUCTION, self.reasons.guard(
+            'instruction-failed', 'instruction', self._on_instruction), 100)
+        self.create_subscription(String, Topic.HELP_REQUEST, self.reasons.guard(
+            'help-failed', 'help request', self._on_help), 10)
         # The robot's view, decoded only when an instruction needs it.
         self.readers = Readers(self)
         self._costmap = self.readers.latest(OccupancyGrid, Topic.COSTMAP, 1)
         self._worker = threading.Thread(target=self._work, name='language-llm', daemon=True)
         self._worker.start()
         self.create_timer(1.0, self._report_llm_state)
-        self.diagnostics = Diagnostics(self, self._diagnose)
+        self.diagnostics = Diagnostics(self, self._diagnose, topic=cfg.diagnostics_topic)
         self.get_logger().info(f'translating instructions into the {self.action_set.name} '
                                f'action set {list(self.action_set.names)}')
 

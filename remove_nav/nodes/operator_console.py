@@ -14,7 +14,6 @@ robot being answered: the one selected with ``@robot2`` (``@robot2 turn left 30 
 selects and answers at once), else the one waiting longest. ``list`` shows the view again.
 """
 
-import json
 import sys
 import threading
 import time
@@ -27,23 +26,27 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import String
 
 from remove_nav import fleet as fleet_model
+from remove_nav.core import protocol
 from remove_nav.core.protocol import Topic
+from remove_nav.nodes import Reasons
 
 
 def json_object(data: str) -> Optional[dict]:
-    """The JSON object a message carries, or None when it is not one."""
+    """The JSON object a message carries, or None when it is not one (or too big or deep)."""
     try:
-        payload = json.loads(data)
+        return protocol.decode(data)
     except ValueError:
         return None
-    return payload if isinstance(payload, dict) else None
 
 
 def render(kind: str, payload: dict) -> str:
     """One line for the operator from a help request, feedback or state payload."""
     if kind == 'help':
         where = payload.get('pose')
-        at = f' at ({where["x"]:.1f}, {where["y"]:.1f})' if where else ''
+        try:
+            at = f' at ({float(where["x"]):.1f}, {float(where["y"]):.1f})' if where else ''
+        except (KeyError, TypeError, ValueError):
+            at = ''
         return f'\n*** ROBOT ASKS FOR HELP{at}: {payload.get("message", "")}'
     if kind == 'feedback':
         status = payload.get('status', '?')
@@ -60,17 +63,16 @@ class OperatorConsoleNode(Node):
         self.out = out
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.pub = self.create_publisher(String, Topic.INSTRUCTION, 10)
-        self.create_subscription(String, Topic.HELP_REQUEST,
-                                 lambda m: self._show('help', m), 10)
-        self.create_subscription(String, Topic.FEEDBACK, lambda m: self._show('feedback', m),
-                                 10)
-        self.create_subscription(String, Topic.STATE, lambda m: self._show('state', m),
-                                 latched)
+        self.reasons = Reasons(self.get_logger())
+        for kind, name, qos in (('help', Topic.HELP_REQUEST, 10),
+                                ('feedback', Topic.FEEDBACK, 10), ('state', Topic.STATE, latched)):
+            self.create_subscription(String, name, self.reasons.guard(
+                kind, f'{kind} message', lambda m, kind=kind: self._show(kind, m)), qos)
 
     def _show(self, kind, msg):
         payload = json_object(msg.data)
         if payload is None:
-            self.get_logger().warn(f'unreadable {kind} message: {msg.data[:80]!r}')
+            self.get_logger().warn(f'unreadable {kind} message: {str(msg.data)[:80]!r}')
             return
         if kind == 'help' and payload.get('republished'):
             return
@@ -99,6 +101,7 @@ class FleetConsoleNode(Node):
         self.fleet = fleet_model.Fleet()
         self._lock = threading.Lock()
         self._handles = {}              # namespace -> (publisher, subscriptions)
+        self.reasons = Reasons(self.get_logger())
         self.sent = []                  # (namespace, text): what went where
         self.create_timer(discover_s, self.discover)
 
@@ -127,12 +130,12 @@ class FleetConsoleNode(Node):
     def _attach(self, ns):
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         t = fleet_model.topic
-        subs = [self.create_subscription(String, t(ns, Topic.HELP_REQUEST),
-                                         lambda m, ns=ns: self._on('help', ns, m), 10),
-                self.create_subscription(String, t(ns, Topic.STATE),
-                                         lambda m, ns=ns: self._on('state', ns, m), latched),
-                self.create_subscription(String, t(ns, Topic.FEEDBACK),
-                                         lambda m, ns=ns: self._on('feedback', ns, m), 10)]
+        subs = [self.create_subscription(String, t(ns, name), self.reasons.guard(
+                    (ns, kind), f'{kind} message from {ns}',
+                    lambda m, ns=ns, kind=kind: self._on(kind, ns, m)), qos)
+                for kind, name, qos in (('help', Topic.HELP_REQUEST, 10),
+                                        ('state', Topic.STATE, latched),
+                                        ('feedback', Topic.FEEDBACK, 10))]
         publisher = self.create_publisher(String, t(ns, Topic.INSTRUCTION), 10)
         with self._lock:
             self._handles[ns] = (publisher, subs)
@@ -140,7 +143,8 @@ class FleetConsoleNode(Node):
     def _on(self, kind, ns, msg):
         payload = json_object(msg.data)
         if payload is None:
-            self.get_logger().warn(f'unreadable {kind} message from {ns}: {msg.data[:80]!r}')
+            self.get_logger().warn(f'unreadable {kind} message from {ns}: '
+                                   f'{str(msg.data)[:80]!r}')
             return
         name = fleet_model.robot_name(ns)
         with self._lock:

@@ -26,15 +26,15 @@ from std_msgs.msg import Bool, String
 from visualization_msgs.msg import MarkerArray
 
 from remove_nav import conversions
-from remove_nav.core.costmap import obstacle_layer_from_occupancy
+from remove_nav.core.costmap import blind_depth_ahead, obstacle_layer_from_occupancy
 from remove_nav.core.executor import StepError
 from remove_nav.core.loop import HOLD_KEYS, HuskyEmbodiment, LoopConfig, RemoveLoop
 from remove_nav.core.policy import EnsemblePolicy, PolicyFileError
 from remove_nav.core.protocol import (ACTION_SEQUENCE_SCHEMA, HELP_REQUEST_SCHEMA, Mode,
                                       state_payload, through_indices, Topic)
 from remove_nav.core.settings import setting
-from remove_nav.nodes import (age_check, Diagnostics, Latest, OK, Readers, Reasons, run_node,
-                              stop_before_exit, WARN)
+from remove_nav.nodes import (age_check, Diagnostics, diagnostics_setting, Latest, OK, Readers,
+                              navigators_check, Reasons, run_node, stop_before_exit, WARN)
 from remove_nav.params import declare_settings
 
 
@@ -49,6 +49,11 @@ class PolicyNodeConfig(LoopConfig):
                                     read_only=True)
     odom_frame: str = setting('odom', 'Frame of odometry and goal (REP-105).', read_only=True)
     base_frame: str = setting('base_link', 'Robot body frame (REP-105).', read_only=True)
+    accepted_blind_distance: float = setting(
+        0.0, 'How much of the stop zone ahead of the bumper (estop_distance deep) the sensor '
+             'may leave unseen without a warning [m]: the cells remove/costmap marks unknown, '
+             'closer to the laser than its range_min.', low=0.0, high=5.0)
+    diagnostics_topic: str = diagnostics_setting()
 
 
 class PolicyNode(Node):
@@ -66,6 +71,7 @@ class PolicyNode(Node):
         self.loop = RemoveLoop(HuskyEmbodiment(policy, cfg), cfg)
         self.costmap_config = self.loop.body.costmap
         self.reasons = Reasons(self.get_logger())
+        self._graph_reasons = Reasons(self.get_logger())     # what else is in the graph
         self.last_command = (0.0, 0.0)
         self._logged_mode = self.loop.mode
 
@@ -77,21 +83,32 @@ class PolicyNode(Node):
         self.help_pub = self.create_publisher(String, Topic.HELP_REQUEST, 10)
         self.readers = Readers(self)
         self._odom = self.readers.latest(Odometry, Topic.ODOM, 10, conversions.stamped_pose)
-        # The newest map, decoded at the tick that first uses it.
-        self._costmap = self.readers.latest(OccupancyGrid, Topic.COSTMAP, 10,
-                                            self._decode_costmap, before=(None, None))
+        # Each map as it comes: the tick of a scan's own instant waits for its map.
+        self._map = (None, None)            # (obstacle layer, stamp)
+        self._scan_period = None            # between maps [s], learnt from their stamps
+        self._deferred = False              # a tick waits for the map due now
+        self.blind_ahead = 0.0              # [m] of the stop zone the sensor cannot see
+        self.create_subscription(OccupancyGrid, Topic.COSTMAP, self.reasons.guard(
+            'costmap-failed', 'cost map', self._on_costmap), 10)
         # A latched goal (the simulator, a late start) and a plain one (RViz, `ros2 topic
         # pub`): a transient-local reader never matches a volatile writer, so take both.
-        self.create_subscription(PoseStamped, Topic.GOAL, self._on_goal, latched)
-        self.create_subscription(PoseStamped, Topic.GOAL, self._on_goal, 10)
-        self.create_subscription(String, Topic.HELP_REQUEST, self._on_help, 10)
-        self.create_subscription(String, Topic.ACTION_SEQUENCE, self._on_sequence, 10)
-        # Best effort matches the platform's sensor-data publisher and a reliable one alike.
-        self.create_subscription(Bool, Topic.EMERGENCY_STOP, self._on_estop,
-                                 qos_profile_sensor_data)
-        self.create_timer(1.0 / cfg.control_hz, self._on_tick)
+        on_goal = self.reasons.guard('goal-failed', 'goal', self._on_goal)
+        self.create_subscription(PoseStamped, Topic.GOAL, on_goal, latched)
+        self.create_subscription(PoseStamped, Topic.GOAL, on_goal, 10)
+        self.create_subscription(String, Topic.HELP_REQUEST, self.reasons.guard(
+            'help-failed', 'help request', self._on_help), 10)
+        self.create_subscription(String, Topic.ACTION_SEQUENCE, self.reasons.guard(
+            'sequence-failed', 'action sequence', self._on_sequence), 10)
+        # Both of the platform's stops (Clearpath's twist_mux locks both): either pressed
+        # stops the robot. Best effort matches the platform's sensor-data publisher and a
+        # reliable one alike.
+        self._stops = {Topic.EMERGENCY_STOP: False, Topic.SAFETY_STOP: False}
+        for topic in self._stops:
+            self.create_subscription(Bool, topic, lambda msg, topic=topic: self._on_stop(
+                topic, msg), qos_profile_sensor_data)
+        self.create_timer(1.0 / cfg.control_hz, self._on_timer)
         self._publish_state()
-        self.diagnostics = Diagnostics(self, self._diagnose)
+        self.diagnostics = Diagnostics(self, self._diagnose, topic=cfg.diagnostics_topic)
         # RViz: footprint, goal, the path driven and the help requests, twice a second, and
         # only while someone looks.
         self.marker_pub = self.create_publisher(MarkerArray, Topic.MARKERS, 10)
@@ -135,8 +152,22 @@ class PolicyNode(Node):
                  {'path': cfg.model_path or 'shipped default', 'actions':
                   len(self.policy.action_set)}),
                 ('odom',) + age_check('odometry', odom_stamp, now, cfg.odom_timeout_s),
-                ('costmap',) + age_check('cost map', self._costmap.get()[1], now,
-                                         cfg.costmap_timeout_s)]
+                ('costmap',) + age_check('cost map', self._map[1], now,
+                                         cfg.costmap_timeout_s),
+                self._blind_check(),
+                navigators_check(self, self._graph_reasons)]
+
+    def _blind_check(self):
+        cfg = self.config
+        values = {'blind_ahead_of_bumper': f'{self.blind_ahead:.3f}',
+                  'accepted_blind_distance': cfg.accepted_blind_distance}
+        if self.blind_ahead <= cfg.accepted_blind_distance:
+            return 'blind zone', OK, 'the sensor sees the stop zone ahead', values
+        return 'blind zone', WARN, (
+            f'the sensor cannot see {self.blind_ahead:.2f} m of the {cfg.estop_distance:g} m '
+            'stop zone ahead of the bumper (cells remove/costmap marks unknown): what it saw '
+            'there is kept until seen again, but something that enters it unseen is not '
+            'stopped for'), values
 
     def now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -190,7 +221,35 @@ class PolicyNode(Node):
                                     msg.data, cfg)
         if layer is None:
             return Latest.KEEP
+        loop = self.config
+        self.blind_ahead = blind_depth_ahead(msg.data, cfg, loop.body_half_length,
+                                             loop.body_half_width, loop.estop_distance)
+        if self.blind_ahead > loop.accepted_blind_distance:
+            self.reasons.warn('blind', f'{self._blind_check()[2]} (docs/husky.md, "3D LiDAR")')
         return layer, conversions.to_seconds(msg.header.stamp)
+
+    def _on_costmap(self, msg):
+        decoded = self._decode_costmap(msg)
+        if decoded is Latest.KEEP:
+            return
+        last = self._map[1]
+        self._map = decoded
+        if last is not None and 0.0 < decoded[1] - last < 1.0:
+            gap = decoded[1] - last
+            self._scan_period = gap if self._scan_period is None else \
+                0.8 * self._scan_period + 0.2 * gap
+        if self._deferred:
+            self._deferred = False
+            self._on_tick()
+
+    def _map_due(self, now) -> bool:
+        """A scan was due by now and its map is on its way (it takes a few ms)."""
+        period, last = self._scan_period, self._map[1]
+        if period is None or last is None:
+            return False
+        due = last + period
+        # A map more than half a scan period late is not coming: the stale map holds.
+        return due - 1e-3 <= now < due + 0.5 * period
 
     def _on_goal(self, msg):
         goal = self.reasons.accept('goal', 'goal', conversions.goal_from_msg, msg,
@@ -200,12 +259,14 @@ class PolicyNode(Node):
         self.get_logger().info(f'new goal ({goal[0]:.2f}, {goal[1]:.2f})')
         self._changed(self.loop.set_goal(goal, self.now()))
 
-    def _on_estop(self, msg):
-        transition = self.loop.on_estop(msg.data, self.now())
+    def _on_stop(self, topic, msg):
+        self._stops[topic] = bool(msg.data)
+        what = 'emergency stop' if topic == Topic.EMERGENCY_STOP else 'safety stop'
+        transition = self.loop.on_estop(any(self._stops.values()), self.now(), what)
         if transition is not None:
             if msg.data:
                 self._send(self.loop.body.zero)          # at once, not at the next tick
-                self.get_logger().warn('emergency stop pressed: holding zero velocity')
+                self.get_logger().warn(f'{what} pressed ({topic}): holding zero velocity')
             self._changed(transition)
 
     def _on_help(self, msg):
@@ -241,11 +302,24 @@ class PolicyNode(Node):
             self._changed(transition)
 
     # --- control -------------------------------------------------------------------------
+    def _on_timer(self):
+        """
+        One tick per control period; when a scan falls on this instant, the tick waits for
+        its map (``bench graph``: the command then follows the scan in a few ms, not a period
+        later), and when that map does not come, the next timer runs it.
+        """
+        if self._deferred:
+            self._deferred = False
+        elif self._map_due(self.now()):
+            self._deferred = True
+            return
+        self._on_tick()
+
     def _on_tick(self):
         now = self.now()
         odom = self._odom.get()
         pose, pose_stamp = odom if odom is not None else (None, None)
-        obstacle, obstacle_stamp = self._costmap.get()
+        obstacle, obstacle_stamp = self._map
         tick = self.loop.step(now, pose, pose_stamp, obstacle, obstacle_stamp)
         if tick.hold is not None:
             self.reasons.warn(*tick.hold)

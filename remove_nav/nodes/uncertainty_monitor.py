@@ -23,7 +23,7 @@ from remove_nav import conversions
 from remove_nav.core.monitor import HelpMonitor, MonitorConfig
 from remove_nav.core.protocol import Mode, STATE_SCHEMA, Topic
 from remove_nav.core.settings import setting
-from remove_nav.nodes import Diagnostics, OK, Readers, Reasons, run_node
+from remove_nav.nodes import Diagnostics, diagnostics_setting, OK, Readers, Reasons, run_node
 from remove_nav.params import declare_settings
 
 
@@ -33,6 +33,7 @@ class MonitorNodeConfig(MonitorConfig):
 
     base_frame: str = setting('base_link', 'Frame of remove/changepoint (REP-105).',
                               read_only=True)
+    diagnostics_topic: str = diagnostics_setting()
 
 
 def _finite_or_zero(value) -> float:
@@ -51,10 +52,12 @@ class UncertaintyMonitorNode(Node):
         self.help_pub = self.create_publisher(String, Topic.HELP_REQUEST, 10)
         self.cp_pub = self.create_publisher(Vector3Stamped, Topic.CHANGEPOINT, 10)
         self.create_subscription(Vector3Stamped, Topic.UNCERTAINTY, self._on_uncertainty, 10)
-        self.create_subscription(String, Topic.STATE, self._on_state, latched)
+        self.create_subscription(String, Topic.STATE, self.reasons.guard(
+            'state-failed', 'state', self._on_state), latched)
         self.readers = Readers(self)
         self._odom = self.readers.latest(Odometry, Topic.ODOM, 10, conversions.stamped_pose)
-        self.diagnostics = Diagnostics(self, self._diagnose)
+        self.diagnostics = Diagnostics(self, self._diagnose,
+                                       topic=self.config.diagnostics_topic)
 
     def _diagnose(self):
         monitor = self.monitor
