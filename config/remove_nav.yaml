@@ -25,7 +25,8 @@
       max_angular_speed: 1.0     # [rad/s]
       max_linear_accel: 1.0      # [m/s^2]
       max_angular_accel: 1.0     # [rad/s^2]
-      track: 0.555               # [m]
+      wheel_separation: 0.555    # [m] diff_drive_controller's, as Clearpath's A200
+      wheel_separation_multiplier: 1.875  # skid-steer slip: wheel speeds use 0.555 x 1.875 m
       wheel_radius: 0.1651       # [m]
       physics_rate_hz: 240.0     # [Hz]
       urdf: husky/husky.urdf     # in pybullet_data
@@ -48,6 +49,7 @@
     laser_x: 0.0                 # static laser mount in base_link [m, m, rad]
     laser_y: 0.0
     laser_yaw: 0.0
+    laser_range_min: 0.0         # [m] the laser's real blind range when its scans say less (Velodyne: 0.9)
     costmap:                     # must match the policy's training (stored in its file)
       size_cells: 65             # odd: the robot sits in the centre cell
       resolution: 0.0625         # [m/cell]: 65 cells see 2.03 m around the robot

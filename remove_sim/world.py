@@ -59,9 +59,14 @@ RAY_MASK = GROUP_SOLID | GROUP_PLIABLE
 @dataclasses.dataclass(frozen=True)
 class HuskyConfig(Settings):
     """
-    The simulated Clearpath Husky A200, with the limits of Clearpath's ROS 2 Jazzy platform
-    configuration (``clearpath_control/config/a200/control.yaml``: ``linear.x`` and
-    ``angular.z`` ``max_velocity`` 1.0, ``max_acceleration`` 1.0).
+    The simulated Clearpath Husky A200, with the values of Clearpath's ROS 2 Jazzy controller
+    (``clearpath_control/config/a200/control/diff_4wd.yaml``: ``wheel_separation`` 0.555,
+    ``wheel_separation_multiplier`` 1.875, ``wheel_radius`` 0.1651, ``linear.x`` and
+    ``angular.z`` ``max_velocity`` 1.0 and ``max_acceleration`` 1.0).
+
+    ``diff_drive_controller`` turns a command into wheel speeds with the separation times its
+    multiplier (1.04 m: a skid-steer base slips as it turns, so its wheels must turn faster
+    than a two-wheeled base's would), and so does this model's wheel-speed limit.
     """
 
     max_linear_speed: float = setting(1.0, 'Largest |v| the base accepts [m/s].', low=0.0,
@@ -72,8 +77,12 @@ class HuskyConfig(Settings):
                                       high=20.0)
     max_angular_accel: float = setting(1.0, 'Angular acceleration limit [rad/s^2].', low=0.1,
                                        high=40.0)
-    track: float = setting(0.555, 'Distance between left and right wheels [m].', low=0.1,
-                           high=2.0)
+    wheel_separation: float = setting(0.555, 'Distance between left and right wheels [m] '
+                                      "(diff_drive_controller's wheel_separation).", low=0.1,
+                                      high=2.0)
+    wheel_separation_multiplier: float = setting(
+        1.875, 'Skid-steer slip: the controller turns a command into wheel speeds with '
+               'wheel_separation times this (Clearpath A200: 1.875).', low=0.5, high=5.0)
     wheel_radius: float = setting(0.1651, 'Wheel radius used by the skid-steer model [m].',
                                   low=0.05, high=0.5)
     physics_rate_hz: float = setting(240.0, 'Physics sub-steps per simulated second [Hz].',
@@ -82,6 +91,11 @@ class HuskyConfig(Settings):
     body_radius: float = setting(0.58, 'Radius of a circle around the footprint [m] '
                                  '(half the diagonal of the 1.0 x 0.57 m chassis).', low=0.1,
                                  high=2.0)
+
+    @property
+    def track(self) -> float:
+        """The separation the controller computes wheel speeds with [m]: 1.04 for the A200."""
+        return self.wheel_separation * self.wheel_separation_multiplier
 
     @property
     def max_wheel_speed(self) -> float:

@@ -134,3 +134,29 @@ def test_a_goal_it_cannot_use_is_refused(graph, goal):
         driver.send_scan()
         settle(executor, 0.05)
     assert driver.maps == [] and 'goal' in node.reasons._active
+
+
+def test_a_velodyne_s_blind_zone_is_said_and_marked_unknown():
+    # velodyne_laserscan writes range_min 0 whatever the driver dropped: the owner says 0.9.
+    from rclpy.parameter import Parameter
+    with ros_context() as context:
+        node = CostmapBuilderNode(context=context, parameter_overrides=[
+            Parameter('laser_range_min', value=0.9)])
+        driver = Driver(context=context)
+        with executor_with(context, node, driver) as executor:
+            driver.goal_pub.publish(conversions.pose_stamped_msg(10.0, 0.0, 0.0, 0.0))
+            settle(executor)
+
+            def send():
+                driver.send_odom()
+                driver.send_scan()
+            assert spin_until(executor, lambda: driver.maps, every=send, timeout_s=5.0)
+            level, message, values = node._blind_check()[1:]
+    assert level == 1 and '0.40 m ahead of the front bumper is blind' in message
+    assert values['blind_ahead_of_bumper'] == '0.400'
+    grid = conversions.occupancy_grid_array(driver.maps[-1])
+    cfg = CostmapConfig()
+    row, col = point_to_cell(0.8, 0.0, cfg)
+    assert grid[row, col] == -1                  # in the stop zone, unseen
+    row, col = point_to_cell(1.0, 0.0, cfg)
+    assert grid[row, col] >= 0

@@ -134,6 +134,23 @@ def test_commands_are_clamped_to_the_husky_limits(tmp_path):
         assert abs(world.velocity()[1]) < 1.0
 
 
+def test_wheel_speeds_follow_the_a200_controller_s_effective_separation(tmp_path):
+    # diff_drive_controller: wheel speed = (v -+ omega * 0.555 * 1.875 / 2) / r, and no wheel
+    # faster than full linear speed needs. (1, 1) asks 1.52 m/s of the outer wheels: both
+    # sides scale by 1 / 1.52, the curvature kept.
+    with world_with(tmp_path) as world:
+        for _ in range(60):
+            world.step(1.0, 1.0, 0.05)
+        v, omega = world.velocity()
+        scale = 1.0 / (1.0 + 0.555 * 1.875 / 2.0)
+        assert (v, omega) == (pytest.approx(scale, abs=1e-3), pytest.approx(scale, abs=1e-3))
+    # The policy's own arcs (0.6 m/s, 0.5 rad/s) stay within the wheels' reach.
+    with world_with(tmp_path) as world:
+        for _ in range(40):
+            world.step(0.6, 0.5, 0.05)
+        assert world.velocity() == (pytest.approx(0.6, abs=1e-3), pytest.approx(0.5, abs=1e-3))
+
+
 def test_goal_reached_within_tolerance(tmp_path):
     path = write_scenario(tmp_path, goal={'x': 1.0, 'y': 0.0}, goal_tolerance=0.3)
     with HuskyWorld(load_scenario(path), seed=None) as world:

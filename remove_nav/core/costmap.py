@@ -372,7 +372,7 @@ class CostmapBuilder:
 
     def update(self, ranges, angle_min, angle_increment, range_min, range_max,
                robot_pose, goal, *, intensities=None, stamp=None, now=None,
-               laser_pose=None) -> np.ndarray:
+               laser_pose=None, blind_range=None) -> np.ndarray:
         """
         Build the cost map from one scan.
 
@@ -390,6 +390,9 @@ class CostmapBuilder:
             a stamp going backwards is rejected even without ``now``.
         :param laser_pose: ``(x [m], y [m], yaw [rad])`` of the laser frame in ``base_link``,
             inside the map; None when the laser frame is ``base_link``.
+        :param blind_range: how near the laser really sees [m], when the scan's
+            ``range_min`` says less (velodyne_laserscan writes 0 whatever its driver drops);
+            None: ``range_min``.
         :return: ``(L, L)`` float32 cost map, also kept as :attr:`grid`.
         :raises ScanError: with what is wrong and how to fix it; the builder is unchanged.
         """
@@ -419,7 +422,8 @@ class CostmapBuilder:
         hit = (r >= range_min) & (r <= reach)
         r_hit = r[hit]
         x, y = r_hit * cos_beam[hit] + lx, r_hit * sin_beam[hit] + ly
-        x, y = self._remember(x, y, robot_pose, (lx, ly), range_min)
+        blind = range_min if blind_range is None else max(range_min, float(blind_range))
+        x, y = self._remember(x, y, robot_pose, (lx, ly), blind)
         obstacle = self._mark(x, y)
         distance = self._distance_to(goal_x, goal_y)
         grid = np.float32(cfg.obstacle_weight) * obstacle

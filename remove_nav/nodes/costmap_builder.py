@@ -50,6 +50,11 @@ class CostmapNodeConfig(Settings):
                              high=5.0)
     laser_yaw: float = setting(0.0, 'Laser frame heading in base_link [rad].', low=-3.1416,
                                high=3.1416)
+    laser_range_min: float = setting(
+        0.0, 'How near the laser really sees [m], when its scans say less: '
+             "velodyne_laserscan writes range_min 0 while Clearpath's Velodyne driver drops "
+             'returns within 0.9 m. The larger of this and the scan\'s range_min is the blind '
+             'zone.', low=0.0, high=10.0, read_only=True)
     costmap: CostmapConfig = setting(CostmapConfig(), 'The local cost map.')
     diagnostics_topic: str = diagnostics_setting()
 
@@ -112,7 +117,7 @@ class CostmapBuilderNode(Node):
             return 'blind zone', OK, f'the laser sees from {range_min:.2f} m: all around ' \
                                      'the chassis', values
         return 'blind zone', WARN, (
-            f'the laser sees nothing closer than {range_min:.2f} m (its range_min): '
+            f'the laser sees nothing closer than {range_min:.2f} m (range_min): '
             f'{beyond:.2f} m ahead of the front bumper is blind; what was seen there stays in '
             'the map until a scan sees the place again, but something that enters it unseen '
             'is not in the map'), values
@@ -130,8 +135,10 @@ class CostmapBuilderNode(Node):
 
     def _on_scan(self, msg):
         self._scan_stamp = conversions.to_seconds(msg.header.stamp)
+        blind_range = self.config.laser_range_min
         if math.isfinite(msg.range_min) and msg.range_min >= 0.0:
-            self._note_blind_zone(float(msg.range_min))
+            blind_range = max(blind_range, float(msg.range_min))
+            self._note_blind_zone(blind_range)
         odom = self._odom.get()
         if odom is None or self._goal is None:
             missing = ' and '.join(n for n, v in (('odometry', odom), ('a goal', self._goal))
@@ -150,7 +157,8 @@ class CostmapBuilderNode(Node):
         try:
             grid = self.builder.update(**conversions.laser_scan_arrays(msg), robot_pose=pose,
                                        goal=self._goal, stamp=stamp, now=now,
-                                       laser_pose=self.config.laser_pose)
+                                       laser_pose=self.config.laser_pose,
+                                       blind_range=blind_range)
         except ScanError as exc:
             self.reasons.warn('scan', str(exc))
             return
@@ -158,7 +166,7 @@ class CostmapBuilderNode(Node):
         cfg = self.config.costmap
         values = costmap_to_occupancy_values(grid, cfg)
         # What the laser cannot see is unknown, unless something seen before is kept there.
-        unseen = self.builder.blind_cells(msg.range_min, self.config.laser_pose) & (
+        unseen = self.builder.blind_cells(blind_range, self.config.laser_pose) & (
             self.builder.obstacle_layer == 0.0)
         values[unseen.reshape(-1)] = UNKNOWN
         self.publisher.publish(conversions.occupancy_grid_msg(

@@ -222,8 +222,10 @@ class PolicyNode(Node):
         if layer is None:
             return Latest.KEEP
         loop = self.config
-        self.blind_ahead = blind_depth_ahead(msg.data, cfg, loop.body_half_length,
-                                             loop.body_half_width, loop.estop_distance)
+        # The largest seen: a remembered obstacle in the zone hides its blindness, the
+        # sensor's blind zone stays.
+        self.blind_ahead = max(self.blind_ahead, blind_depth_ahead(
+            msg.data, cfg, loop.body_half_length, loop.body_half_width, loop.estop_distance))
         if self.blind_ahead > loop.accepted_blind_distance:
             self.reasons.warn('blind', f'{self._blind_check()[2]} (docs/husky.md, "3D LiDAR")')
         return layer, conversions.to_seconds(msg.header.stamp)
