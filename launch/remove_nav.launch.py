@@ -76,7 +76,8 @@ def _nodes(context):
             LaunchConfiguration('use_sim_time'), value_type=bool)}],
         'remappings': [('cmd_vel', LaunchConfiguration('cmd_vel_topic')),
                        ('odom', LaunchConfiguration('odom_topic')),
-                       ('scan', LaunchConfiguration('scan_topic'))],
+                       ('scan', LaunchConfiguration('scan_topic')),
+                       ('goal_pose', LaunchConfiguration('goal_topic'))],
         'arguments': ['--ros-args', '--log-level', LaunchConfiguration('log_level')],
     }
     return [
@@ -146,6 +147,10 @@ def generate_launch_description():
         DeclareLaunchArgument(
             'scan_topic', default_value='scan',
             description='sensor_msgs/LaserScan, e.g. sensors/lidar2d_0/scan'),
+        DeclareLaunchArgument(
+            'goal_topic', default_value='goal_pose',
+            description="geometry_msgs/PoseStamped goals in odom; e.g. remove/goal_pose beside "
+                        "Nav2, whose bt_navigator also takes goal_pose"),
         DeclareLaunchArgument(
             'log_level', default_value='info',
             choices=['debug', 'info', 'warn', 'error', 'fatal'],

@@ -24,8 +24,8 @@ from remove_nav import conversions
 from remove_nav.core.protocol import HELP_REQUEST_SCHEMA, SIM_STATUS_SCHEMA, STATE_SCHEMA, Topic
 from remove_nav.core.settings import ConfigError, setting, Settings
 from remove_nav.fleet import Fleet, topic
-from remove_nav.nodes import (Diagnostics, diagnostics_setting, OK, Reasons,
-                              refuse_beside_a_platform, run_node)
+from remove_nav.nodes import Diagnostics, diagnostics_setting, OK, Reasons, run_node
+from remove_nav.graph import refuse_beside_a_platform
 from remove_nav.params import declare_settings
 from remove_sim.operator import REPLY_DELAY_S, ReplySchedule, ScriptedOperator
 from remove_sim.scenario import load_scenario

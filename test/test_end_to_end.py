@@ -17,6 +17,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import String
 
 from conftest import REPO
+from remove_nav import conversions
 from rosutil import executor_with, ros_context, spin_until
 
 pytestmark = [pytest.mark.slow, pytest.mark.ros]
@@ -72,7 +73,11 @@ MISTYPED = ['{"schema": "remove/help_request/v1", "pose": {"x": "a", "y": []}, '
             '"through": "all", "instruction": 7}',
             '{"schema": "remove/state/v1", "mode": ["NAVIGATING"], "estop": "yes"}',
             '{"schema": "remove/feedback/v1", "status": [], "message": null}',
-            '{"schema": "remove/sim/status/v1", "pose": 1, "goal_reached": "no"}']
+            '{"schema": "remove/sim/status/v1", "pose": 1, "goal_reached": "no"}',
+            # No steps at all (last: nothing after it undoes it): it would finish at once and
+            # hand the waiting robot back to the policy.
+            '{"schema": "remove/action_sequence/v1"}',
+            '{"schema": "remove/action_sequence/v1", "command": "execute", "steps": []}']
 JSON_TOPICS = ('remove/help_request', 'remove/action_sequence', 'remove/feedback',
                'remove/state', 'remove/sim/status')
 
@@ -219,12 +224,24 @@ def test_garbage_on_every_topic_crashes_nothing_and_moves_nothing(tmp_path):
         watcher = Watcher(context=context)
         people = consoles(tmp_path)
         procs.update(people)
+        from geometry_msgs.msg import TwistStamped
+        cmds = []
+        watcher.create_subscription(TwistStamped, 'cmd_vel', cmds.append, 100)
         with executor_with(context, watcher) as executor:
-            # Wait until the robot asks for help and holds still.
+            # Wait until the robot asks for help and stands still: the same pose over a
+            # second of sim time.
             assert spin_until(executor, lambda: watcher.mode == 'WAITING_FOR_HELP',
                               timeout_s=90)
-            spin_until(executor, lambda: False, timeout_s=1.0)
-            held = dict(watcher.status['pose'])
+            held, since = None, None
+
+            def at_rest():
+                nonlocal held, since
+                pose, t = dict(watcher.status['pose']), watcher.status['time']
+                if held is None or abs(pose['x'] - held['x']) + abs(pose['y'] - held['y']) > 1e-4:
+                    held, since = pose, t
+                return t - since >= 1.0
+            assert spin_until(executor, at_rest, timeout_s=30)
+            n = len(cmds)
             garbage = ['{not json', '[1, 2]', '', '{"schema": "remove/action_sequence/v1", '
                        '"steps": [{"action": "teleport", "amount": 1e9}]}', 'null',
                        '{"schema": "remove/state/v1", "mode": "NAVIGATING"}', '\u0000' * 10
@@ -245,10 +262,15 @@ def test_garbage_on_every_topic_crashes_nothing_and_moves_nothing(tmp_path):
             assert len(rejected) >= 50 and all(f['message'] for f in rejected)
             pose = watcher.status['pose']
             logs = (tmp_path / 'policy.log').read_text()
-            # (It moved once in many runs, not reproduced since: say what the robot did.)
-            assert (pose['x'], pose['y']) == pytest.approx((held['x'], held['y']), abs=0.02), (
-                f'held {held}, now {pose}; modes {[s.get("mode") for s in watcher.states]}; '
-                f'policy log: {logs[-3000:]}')
+            # Nothing may drive it: if it ever moves, say what drove it and what it did.
+            driven = [(conversions.to_seconds(c.header.stamp), c.twist.linear.x,
+                       c.twist.angular.z) for c in cmds[n:] if c.twist.linear.x or
+                      c.twist.angular.z]
+            assert driven == [] and (pose['x'], pose['y']) == pytest.approx(
+                (held['x'], held['y']), abs=0.02), (
+                f'held {held}, now {pose}; commands {driven[:10]}; publishers of cmd_vel '
+                f'{[i.node_name for i in watcher.get_publishers_info_by_topic("/cmd_vel")]}; '
+                f'modes {[s.get("mode") for s in watcher.states]}; policy log: {logs[-3000:]}')
             assert 'ignored' in logs      # every bad message gets a logged reason
             assert 'Traceback' not in ''.join(p.read_text() for p in tmp_path.glob('*.log'))
             for proc in people.values():

@@ -23,7 +23,8 @@ PACKAGE = 'remove_nav'
 # It reads instructions from its terminal, which ros2 launch does not give it.
 NOT_LAUNCHED = {'operator_console'}
 ARGUMENTS = {'use_simulator', 'use_sim_time', 'planner', 'scripted_operator', 'namespace',
-             'params_file', 'cmd_vel_topic', 'odom_topic', 'scan_topic', 'log_level'}
+             'params_file', 'cmd_vel_topic', 'odom_topic', 'scan_topic', 'goal_topic',
+             'log_level'}
 
 
 def _node_blocks(blocks):

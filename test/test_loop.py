@@ -325,3 +325,14 @@ def test_a_drive_the_person_said_goes_through_is_not_held_back(policy):
             break
     assert pose[0] == pytest.approx(2.0, abs=0.05), 'as far as the person said'
     assert max(speeds) == pytest.approx(0.4), 'at half speed'
+
+
+def test_an_empty_sequence_is_refused_and_a_waiting_robot_keeps_waiting(policy):
+    # Anyone on the domain may publish {"schema": "remove/action_sequence/v1"}: with no
+    # steps it would have finished at once and handed the robot back to the policy.
+    loop = RemoveLoop(HuskyEmbodiment(policy, LoopConfig()), LoopConfig())
+    loop.set_goal((10.0, 0.0), 0.0)
+    loop.on_help_request({'reason': 'uncertainty rose', 'origin': 'monitor'}, 0.5)
+    with pytest.raises(StepError, match='no steps'):
+        loop.on_sequence([], 1.0)
+    assert loop.mode == Mode.WAITING_FOR_HELP

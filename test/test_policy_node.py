@@ -76,12 +76,15 @@ class Robot(Node):
         self._last = t
         self.odom_pub.publish(conversions.odometry_msg(*self.pose, 0.0, 0.0, t))
         if send_map:
-            grid = np.zeros((CFG.size_cells, CFG.size_cells), np.float32)
-            for x, y in obstacles:
-                grid[point_to_cell(x, y, CFG)] = CFG.obstacle_weight
-            self.map_pub.publish(conversions.occupancy_grid_msg(
-                costmap_to_occupancy_values(grid, CFG), CFG.size_cells, CFG.size_cells,
-                CFG.resolution, map_origin(CFG), t))
+            self.send_map(t, obstacles)
+
+    def send_map(self, t, obstacles=()):
+        grid = np.zeros((CFG.size_cells, CFG.size_cells), np.float32)
+        for x, y in obstacles:
+            grid[point_to_cell(x, y, CFG)] = CFG.obstacle_weight
+        self.map_pub.publish(conversions.occupancy_grid_msg(
+            costmap_to_occupancy_values(grid, CFG), CFG.size_cells, CFG.size_cells,
+            CFG.resolution, map_origin(CFG), t))
 
     @property
     def mode(self):
@@ -246,3 +249,46 @@ def test_the_rviz_config_shows_the_stack_s_topics():
     assert manager['Global Options']['Fixed Frame'] == 'odom'
     goal_tool = next(t for t in manager['Tools'] if t['Class'].endswith('SetGoal'))
     assert goal_tool['Topic']['Value'] == Topic.GOAL
+
+
+def test_the_tick_of_a_scan_s_instant_acts_on_that_scan_s_map(small_policy):
+    """
+    As on a Husky in sim time: /clock, then (a few ms later) the cost map of the scan taken at
+    that instant. The command of that instant must already answer the new map: an obstacle
+    that appears in it stops the robot at its own stamp, not a control period later.
+    """
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock
+    with ros_context() as context:
+        node = PolicyNode(policy=small_policy, context=context,
+                          parameter_overrides=[Parameter('use_sim_time', value=True)])
+        robot = Robot(context=context)
+        clock = robot.create_publisher(Clock, '/clock', 10)
+        with executor_with(context, node, robot) as executor:
+            state = {'t': 1.0}
+
+            def at(t, obstacles=None):
+                """/clock at t, then odometry and (on a 10 Hz scan) the map of t."""
+                clock.publish(conversions.clock_msg(t))
+                spin_until(executor, lambda: False, timeout_s=0.02)
+                robot.odom_pub.publish(conversions.odometry_msg(*robot.pose, 0.0, 0.0, t))
+                if obstacles is not None:
+                    robot.send_map(t, obstacles)
+                spin_until(executor, lambda: False, timeout_s=0.03)
+
+            def period(obstacles=()):
+                t = state['t'] = round(state['t'] + 0.05, 3)
+                at(t, list(obstacles) if round(t * 20) % 2 == 0 else None)
+                return t
+            robot.goal_pub.publish(conversions.pose_stamped_msg(10.0, 0.0, 0.0, 1.0))
+            assert spin_until(executor, lambda: robot.cmds and robot.cmds[-1].twist.linear.x
+                              > 0.3, every=period, timeout_s=20)
+            for _ in range(6):            # a few scans: it learns their period
+                period()
+            while round(state['t'] * 20) % 2 != 1:        # the next period has a scan
+                period()
+            t = period(obstacles=[(0.7, 0.0)])
+            stamps = {conversions.to_seconds(c.header.stamp): c.twist.linear.x
+                      for c in robot.cmds}
+            assert stamps.get(t) == 0.0, (t, sorted(stamps.items())[-4:])
+            assert robot.mode == 'WAITING_FOR_HELP'

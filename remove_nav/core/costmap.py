@@ -17,16 +17,16 @@ Layout, shared by every layer and by the published ``nav_msgs/OccupancyGrid``:
 
 Laser input follows REP-117: ``NaN`` is ignored, ``+inf`` is "no return" (free), ``-inf`` is
 "too close" (an obstacle at ``range_min``), finite values outside ``[range_min, range_max]``
-are not obstacles.
+are not obstacles. Beam ``i`` points at ``angle_min + i * angle_increment``; the beam count
+is ``len(ranges)``, never derived from ``angle_max``, whose published value does not always
+reconcile (velodyne_laserscan). Inputs that cannot be used raise :class:`ScanError` and leave
+the builder exactly as it was, so the previous map stays valid.
 
 The blind zone: a laser sees nothing closer than its ``range_min`` (a Velodyne's driver drops
 returns within 0.9 m). What a scan cannot see, it cannot clear: an obstacle seen before stays
 in the map, carried along by odometry, for as long as it lies in the blind zone, and goes
 only when a scan can see its place again (as Nav2's obstacle layer clears by ray tracing
-only). So an obstacle the robot drives up to stays in front of its emergency stop. Beam ``i`` points at ``angle_min + i * angle_increment``; the beam count
-is ``len(ranges)``, never derived from ``angle_max``, whose published value does not always
-reconcile (velodyne_laserscan). Inputs that cannot be used raise :class:`ScanError` and leave
-the builder exactly as it was, so the previous map stays valid.
+only). So an obstacle the robot drives up to stays in front of its emergency stop.
 """
 
 import dataclasses

@@ -300,12 +300,16 @@ class RemoveLoop:
 
         :param steps: ``[{'action': name, 'amount': number or None}, ...]``.
         :param through: indices of the steps that drive through something (they run slower).
-        :raises StepError: for steps the executor cannot carry out, or while the emergency
-            stop holds the robot (nothing changes).
+        :raises StepError: for steps the executor cannot carry out, for none at all (an empty
+            sequence would hand a waiting robot back to the policy: that is "resume"), or
+            while the emergency stop holds the robot (nothing changes).
         """
         if self._estop_latched:
             raise StepError('the emergency stop holds the robot: release it and say "resume" '
                             'first')
+        if isinstance(steps, (list, tuple)) and not steps:
+            raise StepError('no steps: say which way to go and how far, or "resume" to hand '
+                            'back to the policy')
         steps = self.body.executor.start(steps, through)
         self.body.memory.helped()
         self.instruction = str(instruction)

@@ -112,7 +112,8 @@ class CostmapBuilderNode(Node):
             return 'blind zone', OK, 'no scan yet', {}
         range_min, reach = self._blind
         beyond = reach - husky.HALF_LENGTH
-        values = {'range_min': f'{range_min:.3f}', 'blind_ahead_of_bumper': f'{max(beyond, 0):.3f}'}
+        values = {'range_min': f'{range_min:.3f}',
+                  'blind_ahead_of_bumper': f'{max(beyond, 0.0):.3f}'}
         if beyond <= 0.0:
             return 'blind zone', OK, f'the laser sees from {range_min:.2f} m: all around ' \
                                      'the chassis', values

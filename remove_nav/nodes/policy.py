@@ -1,8 +1,9 @@
 """
 ``policy``: the ensemble drives, and the RE-MOVE loop decides who is in charge.
 
-Subscribes ``remove/costmap``, ``odom``, ``goal_pose``, ``remove/help_request`` and
-``remove/action_sequence``; publishes ``cmd_vel`` (the only velocity output of the stack),
+Subscribes ``remove/costmap``, ``odom``, ``goal_pose``, ``remove/help_request``,
+``remove/action_sequence``, ``platform/emergency_stop`` and ``platform/safety_stop``;
+publishes ``cmd_vel`` (the only velocity output of the stack),
 ``remove/uncertainty``, ``remove/help_request`` (its own: emergency stop, no progress, and
 re-publications while it waits) and ``remove/state`` (transient local).
 
@@ -11,7 +12,8 @@ messages into its arguments and its ticks into messages. Safety does not depend 
 network: every command is clamped to the configured limits; stale or missing cost map or
 odometry means zero velocity; shutdown sends zero; an obstacle in the direction of travel
 closer than ``estop_distance`` stops the robot and latches until a new action sequence or an
-explicit resume.
+explicit resume. A tick that falls on a scan waits for that scan's cost map, so the command
+follows the newest view within the control period.
 """
 
 import dataclasses
@@ -33,8 +35,9 @@ from remove_nav.core.policy import EnsemblePolicy, PolicyFileError
 from remove_nav.core.protocol import (ACTION_SEQUENCE_SCHEMA, HELP_REQUEST_SCHEMA, Mode,
                                       state_payload, through_indices, Topic)
 from remove_nav.core.settings import setting
-from remove_nav.nodes import (age_check, Diagnostics, diagnostics_setting, Latest, OK, Readers,
-                              navigators_check, Reasons, run_node, stop_before_exit, WARN)
+from remove_nav.nodes import (age_check, Diagnostics, diagnostics_setting, Latest,
+                              navigators_check, OK, Readers, Reasons, run_node, stop_before_exit,
+                              WARN)
 from remove_nav.params import declare_settings
 
 
