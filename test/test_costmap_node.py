@@ -160,3 +160,25 @@ def test_a_velodyne_s_blind_zone_is_said_and_marked_unknown():
     assert grid[row, col] == -1                  # in the stop zone, unseen
     row, col = point_to_cell(1.0, 0.0, cfg)
     assert grid[row, col] >= 0
+
+
+def test_a_3d_lidar_s_namespaced_scan_is_what_the_remapping_reads():
+    # What the launch file's scan_topic:=sensors/lidar3d_0/scan and namespace:=a200_0000 give
+    # the node: Clearpath's velodyne_laserscan output in the robot's namespace.
+    from rclpy.context import Context
+    import rclpy
+    context = Context()
+    rclpy.init(context=context, args=['--ros-args', '-r', '__ns:=/a200_0000',
+                                      '-r', 'scan:=sensors/lidar3d_0/scan'])
+    try:
+        node = CostmapBuilderNode(context=context)
+        try:
+            topics = dict(node.get_subscriber_names_and_types_by_node(
+                'costmap_builder', '/a200_0000'))
+            scan = topics.get('/a200_0000/sensors/lidar3d_0/scan')
+            assert scan == ['sensor_msgs/msg/LaserScan'], topics
+            assert '/a200_0000/scan' not in topics
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
