@@ -268,9 +268,15 @@ def parse_json_msg(msg: String, schema: Optional[str] = None) -> dict:
     return protocol.decode(msg.data, schema)
 
 
+def help_request_from_msg(msg: String) -> dict:
+    """
+    A ``remove/help_request`` from its ``std_msgs/String``, its fields' types checked.
+
+    :raises ValueError: with a reason a person can act on.
+    """
+    return protocol.checked_help_request(protocol.decode(msg.data, protocol.HELP_REQUEST_SCHEMA))
+
+
 def json_payload(msg: String, schema: Optional[str] = None) -> Optional[dict]:
     """The JSON object a ``std_msgs/String`` carries, or None when it is not a usable one."""
-    try:
-        return protocol.decode(msg.data, schema)
-    except ValueError:
-        return None
+    return protocol.decode_or_none(msg.data, schema)

@@ -261,13 +261,6 @@ class RunLog:
 
 # --- reading a bag ------------------------------------------------------------------------
 
-def _json_payload(msg) -> Optional[dict]:
-    try:
-        return protocol.decode(msg.data)
-    except ValueError:
-        return None
-
-
 def finite_number(value) -> Optional[float]:
     """A JSON value as a finite float, or None."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -515,7 +508,7 @@ def _parse(role, msg):
         return header_seconds(msg), (values, float(info.resolution), origin)
     if role == 'instruction':
         return None, str(msg.data)
-    payload = _json_payload(msg)
+    payload = protocol.decode_or_none(msg.data)
     if payload is None:
         return None
     if role == 'help_request' and payload.get('republished'):

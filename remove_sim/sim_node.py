@@ -21,7 +21,7 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
 
 from remove_nav import conversions
-from remove_nav.core.protocol import HELP_REQUEST_SCHEMA, SIM_STATUS_SCHEMA, STATE_SCHEMA, Topic
+from remove_nav.core.protocol import SIM_STATUS_SCHEMA, STATE_SCHEMA, Topic
 from remove_nav.core.settings import ConfigError, setting, Settings
 from remove_nav.fleet import Fleet, topic
 from remove_nav.nodes import Diagnostics, diagnostics_setting, OK, Reasons, run_node
@@ -125,8 +125,10 @@ class HuskySimNode(Node):
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.goal_pub = self.create_publisher(PoseStamped, 'goal_pose', latched)
         self.status_pub = self.create_publisher(String, Topic.SIM_STATUS, 10)
+        self.reasons = Reasons(self.get_logger())
         self.create_subscription(conversions.velocity_type(cfg.cmd_vel_stamped), 'cmd_vel',
-                                 self._on_cmd_vel, 10)
+                                 self.reasons.guard('cmd-failed', 'cmd_vel', self._on_cmd_vel),
+                                 10)
         self.goal_pub.publish(conversions.pose_stamped_msg(
             scenario.goal.x, scenario.goal.y, 0.0, 0.0, cfg.odom_frame))
         self._lockstep = 1.0 / cfg.lockstep_hz if cfg.lockstep_hz > 0 else None
@@ -332,7 +334,7 @@ class ScriptedOperatorNode(Node):
 
     def _on_help(self, msg):
         try:
-            request = conversions.parse_json_msg(msg, HELP_REQUEST_SCHEMA)
+            request = conversions.help_request_from_msg(msg)
         except ValueError as exc:
             self.get_logger().warn(f'help request ignored: {exc}')
             return
@@ -397,7 +399,7 @@ class FleetOperatorNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_help(self, ns, msg):
-        self.fleet.on_help(ns, conversions.parse_json_msg(msg, HELP_REQUEST_SCHEMA), self.now())
+        self.fleet.on_help(ns, conversions.help_request_from_msg(msg), self.now())
 
     def _on_state(self, ns, msg):
         self.fleet.on_state(ns, conversions.parse_json_msg(msg, STATE_SCHEMA))

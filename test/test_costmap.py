@@ -426,3 +426,25 @@ def test_the_blind_depth_of_the_stop_zone_is_read_from_unknown_cells():
     values[:] = 0
     values[builder.blind_cells(0.65).reshape(-1)] = UNKNOWN
     assert blind_depth_ahead(values, cfg, 0.5, 0.34, 0.3) == pytest.approx(0.15, abs=0.07)
+
+
+def test_a_return_inside_laser_range_min_is_kept_once_however_long_the_robot_stands():
+    # The laser's own mast 0.5 m away, inside a 0.9 m blind range the owner gave: seen in
+    # every scan and remembered, but never piling up.
+    builder = CostmapBuilder(CostmapConfig())
+    ranges = np.full(720, np.inf)
+    ranges[360] = 0.5
+    counts = []
+    for _ in range(50):
+        builder.update(ranges, -math.pi, 2 * math.pi / 720, 0.1, 30.0, (0.0, 0.0, 0.0),
+                       (10.0, 0.0), blind_range=0.9)
+        counts.append(builder.remembered)
+    assert counts[-1] == counts[5] <= 2
+
+
+def test_a_blind_range_that_is_not_a_number_is_refused_and_changes_nothing():
+    builder = CostmapBuilder(CostmapConfig())
+    with pytest.raises(ScanError, match='blind_range'):
+        builder.update(np.full(720, np.inf), -math.pi, 2 * math.pi / 720, 0.1, 30.0,
+                       (0.0, 0.0, 0.0), (10.0, 0.0), blind_range=float('inf'))
+    assert builder.grid is None

@@ -279,15 +279,18 @@ def test_a_simulator_refuses_to_start_beside_a_robot(tmp_path, name):
     assert 'Traceback' not in log
 
 
-def test_a_simulator_stops_when_a_robot_appears_beside_it(tmp_path):
-    proc = start('husky_sim', log_dir=tmp_path, namespace='a200_0000')
+@pytest.mark.parametrize('name', ['husky_sim', 'scripted_operator'])
+def test_a_simulator_stops_when_a_robot_appears_beside_it(tmp_path, name):
+    from diagnostic_msgs.msg import DiagnosticArray
+    proc = start(name, log_dir=tmp_path, namespace='a200_0000')
     try:
         with ros_context() as context:
             probe = Node('probe', context=context)
             heard = []
-            probe.create_subscription(Odometry, '/a200_0000/odom', heard.append, 10)
+            probe.create_subscription(DiagnosticArray, '/a200_0000/diagnostics', heard.append,
+                                      10)
             with executor_with(context, probe) as executor:
-                assert spin_until(executor, lambda: heard, timeout_s=30), 'the sim never ran'
+                assert spin_until(executor, lambda: heard, timeout_s=30), 'it never ran'
             platform = Platform(context=context)
             with executor_with(context, platform) as executor:
                 spin_until(executor, lambda: proc.poll() is not None, timeout_s=10,
@@ -295,7 +298,7 @@ def test_a_simulator_stops_when_a_robot_appears_beside_it(tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
-    log = (tmp_path / 'husky_sim.log').read_text()
+    log = (tmp_path / f'{name}.log').read_text()
     assert proc.returncode == 2 and 'refuses to run' in log, log
 
 

@@ -270,7 +270,7 @@ def test_the_tick_of_a_scan_s_instant_acts_on_that_scan_s_map(small_policy):
             def at(t, obstacles=None):
                 """/clock at t, then odometry and (on a 10 Hz scan) the map of t."""
                 clock.publish(conversions.clock_msg(t))
-                spin_until(executor, lambda: False, timeout_s=0.02)
+                spin_until(executor, lambda: False, timeout_s=0.005)
                 robot.odom_pub.publish(conversions.odometry_msg(*robot.pose, 0.0, 0.0, t))
                 if obstacles is not None:
                     robot.send_map(t, obstacles)
@@ -292,3 +292,22 @@ def test_the_tick_of_a_scan_s_instant_acts_on_that_scan_s_map(small_policy):
                       for c in robot.cmds}
             assert stamps.get(t) == 0.0, (t, sorted(stamps.items())[-4:])
             assert robot.mode == 'WAITING_FOR_HELP'
+
+
+@pytest.mark.parametrize('text', [
+    '{"schema": "remove/help_request/v1", "reason": "x", "pose": {"x": "a", "y": []}}',
+    '{"schema": "remove/help_request/v1", "reason": "x", "pose": 1}',
+    '{"schema": "remove/help_request/v1", "reason": 5}',
+    '{"schema": "remove/help_request/v1", "reason": "x", "stamp": NaN}',
+    '{"schema": "remove/help_request/v1", "reason": "x", "epistemic": Infinity}'])
+def test_a_mistyped_help_request_while_driving_is_ignored_and_the_robot_drives_on(loop, text):
+    from visualization_msgs.msg import MarkerArray
+    node, robot, executor = loop
+    robot.create_subscription(MarkerArray, 'remove/markers', lambda _: None, 10)
+    robot.goal_pub.publish(conversions.pose_stamped_msg(10.0, 0.0, 0.0, robot.now()))
+    assert spin_until(executor, lambda: robot.cmds and robot.cmds[-1].twist.linear.x > 0.3,
+                      every=robot.tick)
+    robot.help_pub.publish(String(data=text))
+    # Long enough for the markers (twice a second) to have drawn it, had it been taken.
+    spin_until(executor, lambda: False, timeout_s=1.5, every=robot.tick)
+    assert robot.mode == 'NAVIGATING' and robot.cmds[-1].twist.linear.x > 0.3

@@ -399,6 +399,8 @@ class CostmapBuilder:
         cfg = self.config
         r, angle_min, increment, range_min, range_max = check_scan(
             ranges, angle_min, angle_increment, range_min, range_max, intensities)
+        blind = range_min if blind_range is None else max(
+            range_min, _finite_number(blind_range, 'blind_range [m]'))
         n = r.size
         if stamp is not None:
             stamp = self._check_stamp(stamp, now)
@@ -422,7 +424,6 @@ class CostmapBuilder:
         hit = (r >= range_min) & (r <= reach)
         r_hit = r[hit]
         x, y = r_hit * cos_beam[hit] + lx, r_hit * sin_beam[hit] + ly
-        blind = range_min if blind_range is None else max(range_min, float(blind_range))
         x, y = self._remember(x, y, robot_pose, (lx, ly), blind)
         obstacle = self._mark(x, y)
         distance = self._distance_to(goal_x, goal_y)
@@ -452,7 +453,13 @@ class CostmapBuilder:
             self.remembered = 0
         near = (np.abs(x) <= self._half_diagonal) & (np.abs(y) <= self._half_diagonal)
         x, y = x[near], y[near]
-        self._seen = np.stack([px + c * x - s * y, py + s * x + c * y], axis=1)
+        seen = np.stack([px + c * x - s * y, py + s * x + c * y], axis=1)
+        # One point per quarter cell: a return seen again and again (the laser's own mast
+        # inside laser_range_min) is kept once, so the memory is bounded by the map's area.
+        quarter = 0.25 * self.config.resolution
+        _, first = np.unique(np.floor(seen / quarter).astype(np.int64), axis=0,
+                             return_index=True)
+        self._seen = seen[np.sort(first)]
         return x, y
 
     def blind_cells(self, range_min, laser_pose=None) -> np.ndarray:

@@ -241,9 +241,8 @@ class StepExecutor:
         :param through: indices of the steps that drive through something: they run at
             ``through_speed_fraction`` of their speed.
         :return: the validated steps, default amounts filled in.
-        :raises StepError: for an invalid sequence (the executor is left idle).
+        :raises StepError: for an invalid sequence (the running one, if any, goes on).
         """
-        self._status, self._steps = IDLE, ()
         steps = normalise_steps(self.action_set, steps)
         for i, step in enumerate(steps):
             action = self.action_set[step.action]

@@ -140,6 +140,12 @@ HOLD_KEYS = ('no-odom', 'odom-stale', 'costmap-stale', 'unusable-input')
 """The keys of :attr:`Tick.hold`, one per kind of input problem."""
 
 
+def _age(t, stamp) -> str:
+    """How old an input is, or how far in the future it is stamped (a clock or a stranger)."""
+    return f'{t - stamp:.2f} s old' if stamp <= t else \
+        f'stamped {stamp - t:.2f} s in the future'
+
+
 class InputError(ValueError):
     """The policy cannot act on this input (say why); the loop holds still for the tick."""
 
@@ -307,7 +313,7 @@ class RemoveLoop:
         if self._estop_latched:
             raise StepError('the emergency stop holds the robot: release it and say "resume" '
                             'first')
-        if isinstance(steps, (list, tuple)) and not steps:
+        if not isinstance(steps, (list, tuple)) or not steps:
             raise StepError('no steps: say which way to go and how far, or "resume" to hand '
                             'back to the policy')
         steps = self.body.executor.start(steps, through)
@@ -377,7 +383,8 @@ class RemoveLoop:
         if hold:
             return self._tick(t, body.zero, hold=hold)
         if mode == Mode.EXECUTING_FEEDBACK:
-            fresh = obstacles is not None and t - obstacles_stamp <= self.config.costmap_timeout_s
+            fresh = obstacles is not None and \
+                abs(t - obstacles_stamp) <= self.config.costmap_timeout_s
             return self._follow(t, pose, obstacles if fresh else None)
         return self._navigate(t, pose, obstacles, obstacles_stamp)
 
@@ -389,8 +396,8 @@ class RemoveLoop:
     def _stale_pose(self, t, pose, stamp) -> Optional[Tuple[str, str]]:
         if pose is None:
             return 'no-odom', 'holding zero velocity: no odometry yet (odom)'
-        if t - stamp > self.config.odom_timeout_s:
-            return 'odom-stale', f'holding zero velocity: odometry is {t - stamp:.2f} s old'
+        if abs(t - stamp) > self.config.odom_timeout_s:
+            return 'odom-stale', f'holding zero velocity: odometry is {_age(t, stamp)}'
         return None
 
     def _follow(self, t, pose, obstacles) -> Tick:
@@ -421,9 +428,9 @@ class RemoveLoop:
         if distance <= cfg.goal_tolerance:
             self._set(Mode.GOAL_REACHED, f'within {distance:.2f} m of the goal', t)
             return self._tick(t, body.zero)
-        if obstacles is None or t - obstacles_stamp > cfg.costmap_timeout_s:
+        if obstacles is None or abs(t - obstacles_stamp) > cfg.costmap_timeout_s:
             age = 'no cost map yet' if obstacles is None else \
-                f'cost map is {t - obstacles_stamp:.2f} s old'
+                f'cost map is {_age(t, obstacles_stamp)}'
             return self._tick(t, body.zero, hold=(
                 'costmap-stale', f'holding zero velocity: {age} (remove/costmap)'))
         if self.progress.stalled(distance, t):

@@ -103,6 +103,33 @@ def policy_help(stamp: float, pose, reason: str, message: str,
             'message': message}
 
 
+def checked_help_request(payload: Mapping[str, Any]) -> dict:
+    """
+    A decoded ``remove/help_request`` whose fields have the types readers rely on: ``pose``
+    absent or ``{x, y[, yaw]}`` of numbers, ``stamp`` absent or a number, ``reason``,
+    ``origin`` and ``message`` absent or text. (The schema says what it is; this says that
+    acting on it cannot fail.)
+
+    :raises ValueError: naming the field.
+    """
+    pose = payload.get('pose')
+    if pose is not None:
+        if not isinstance(pose, dict) or not all(_is_number(pose.get(k)) for k in ('x', 'y')) \
+                or not (pose.get('yaw') is None or _is_number(pose['yaw'])):
+            raise ValueError(f'pose must be {{"x": m, "y": m, "yaw": rad}}, got {pose!r:.80}')
+    if not (payload.get('stamp') is None or _is_number(payload['stamp'])):
+        raise ValueError(f'stamp must be a number of seconds, got {payload["stamp"]!r:.80}')
+    for key in ('reason', 'origin', 'message'):
+        if not (payload.get(key) is None or isinstance(payload[key], str)):
+            raise ValueError(f'{key} must be text, got {payload[key]!r:.80}')
+    return dict(payload)
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and \
+        math.isfinite(value)
+
+
 def republished(request: Mapping[str, Any]) -> dict:
     """A copy of a request re-published while the robot waits (readers count it once)."""
     return dict(request, origin=ORIGIN_POLICY, republished=True)
@@ -170,7 +197,9 @@ MAX_PAYLOAD_CHARS = 65536
 MAX_NESTING = 32
 """Deepest nesting of arrays and objects :func:`decode` parses (the protocol's is 3)."""
 
-_STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
+# The closing quote is optional, so a match never fails and backtracks: linear in the text
+# even for an unterminated string of escaped quotes.
+_STRING = re.compile(r'"(?:[^"\\]|\\.)*"?', re.DOTALL)
 _BRACKET = re.compile(r'[\[\]{}]')
 
 
@@ -192,13 +221,34 @@ def too_deep(text: str, limit: int = MAX_NESTING) -> bool:
     return False
 
 
+def _not_a_number(name):
+    # Python's parser takes NaN and Infinity, which JSON does not know (and encode refuses).
+    raise ValueError(f'{name} is not a JSON number')
+
+
+def _finite_float(text):
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(f'{text} is out of range')
+    return value
+
+
+def decode_or_none(text, schema: Optional[str] = None) -> Optional[dict]:
+    """:func:`decode`, or None for anything it refuses (readers that skip what they cannot use)."""
+    try:
+        return decode(text, schema)
+    except ValueError:
+        return None
+
+
 def decode(text: str, schema: Optional[str] = None) -> dict:
     """
     A payload from JSON text, whoever sent it: anything on the robot's DDS domain can publish.
 
     :param schema: the required ``"schema"`` value, or None to accept any object.
     :raises ValueError: with a reason a person can act on (not text, too long, nested too
-        deep, not JSON, not an object, wrong or missing schema); never anything else.
+        deep, not JSON, NaN or infinite numbers, not an object, wrong or missing schema);
+        never anything else.
     """
     if not isinstance(text, str):
         raise ValueError(f'expected JSON text, got {type(text).__name__}')
@@ -209,7 +259,7 @@ def decode(text: str, schema: Optional[str] = None) -> dict:
         raise ValueError(f'arrays or objects nested more than {MAX_NESTING} deep: '
                          f'{text[:40]!r}...')
     try:
-        payload = json.loads(text)
+        payload = json.loads(text, parse_constant=_not_a_number, parse_float=_finite_float)
     except (TypeError, ValueError, RecursionError) as exc:
         raise ValueError(f'not JSON ({exc}): {text[:80]!r}') from None
     if not isinstance(payload, dict):

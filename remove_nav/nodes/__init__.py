@@ -179,7 +179,8 @@ class Diagnostics:
 
 def navigators_check(node, reasons):
     """
-    The ``navigators`` diagnostics entry, warning once in the log about each new finding.
+    The ``navigators`` diagnostics entry; the first finding is also warned about in the log,
+    once, until the namespace is clear again.
     """
     from remove_nav.graph import other_navigators
     found = other_navigators(node)
@@ -239,7 +240,9 @@ def run_node(factory, name, args=None, startup_errors=(), events: bool = True):
     set a flag the spin loop checks every 0.1 s, and a second signal during clean-up is
     ignored. A node that cannot start because of its configuration (a bad parameter, a
     missing model, a parameter out of its range, a parameter file that is missing or not YAML)
-    says why in one line and exits with status 2, instead of a traceback. After a clean
+    says why in one line and exits with status 2, instead of a traceback; so does a node
+    that refuses to run where it is (:class:`~remove_nav.graph.Refused`: a simulator beside
+    a robot), at start-up or later. After a clean
     stop the process exits with status 0 at once, without Python's slow teardown.
 
     :param factory: builds the node (called after ``rclpy.init``).
@@ -250,11 +253,11 @@ def run_node(factory, name, args=None, startup_errors=(), events: bool = True):
     """
     import rclpy
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-
-    from remove_nav.graph import Refused
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
+
+    from remove_nav.graph import Refused
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except rclpy._rclpy_pybind11.RCLError as exc:

@@ -82,13 +82,15 @@ class CostmapBuilderNode(Node):
                                        topic=self.config.diagnostics_topic)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.publisher = self.create_publisher(OccupancyGrid, Topic.COSTMAP, 10)
-        self.create_subscription(LaserScan, Topic.SCAN, self._on_scan, qos_profile_sensor_data)
+        self.create_subscription(LaserScan, Topic.SCAN, self.reasons.guard(
+            'scan-failed', 'scan', self._on_scan), qos_profile_sensor_data)
         self.readers = Readers(self)
         self._odom = self.readers.latest(Odometry, Topic.ODOM, 10, conversions.stamped_pose)
         # A latched goal (the simulator, a late start) and a plain one (RViz, `ros2 topic
         # pub`): a transient-local reader never matches a volatile writer, so take both.
-        self.create_subscription(PoseStamped, Topic.GOAL, self._on_goal, latched)
-        self.create_subscription(PoseStamped, Topic.GOAL, self._on_goal, 10)
+        on_goal = self.reasons.guard('goal-failed', 'goal', self._on_goal)
+        self.create_subscription(PoseStamped, Topic.GOAL, on_goal, latched)
+        self.create_subscription(PoseStamped, Topic.GOAL, on_goal, 10)
 
     def _on_goal(self, msg):
         goal = self.reasons.accept('goal', 'goal', conversions.goal_from_msg, msg,
@@ -137,9 +139,8 @@ class CostmapBuilderNode(Node):
     def _on_scan(self, msg):
         self._scan_stamp = conversions.to_seconds(msg.header.stamp)
         blind_range = self.config.laser_range_min
-        if math.isfinite(msg.range_min) and msg.range_min >= 0.0:
+        if math.isfinite(msg.range_min):
             blind_range = max(blind_range, float(msg.range_min))
-            self._note_blind_zone(blind_range)
         odom = self._odom.get()
         if odom is None or self._goal is None:
             missing = ' and '.join(n for n, v in (('odometry', odom), ('a goal', self._goal))
@@ -164,6 +165,7 @@ class CostmapBuilderNode(Node):
             self.reasons.warn('scan', str(exc))
             return
         self.reasons.clear()
+        self._note_blind_zone(blind_range)
         cfg = self.config.costmap
         values = costmap_to_occupancy_values(grid, cfg)
         # What the laser cannot see is unknown, unless something seen before is kept there.

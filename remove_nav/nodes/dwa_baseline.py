@@ -77,10 +77,15 @@ class DWABaselineNode(Node):
         self.cmd_pub = self.create_publisher(conversions.velocity_type(cfg.cmd_vel_stamped),
                                              Topic.CMD_VEL, 10)
         self.state_pub = self.create_publisher(String, Topic.STATE, latched)
-        self.create_subscription(LaserScan, Topic.SCAN, self._on_scan, qos_profile_sensor_data)
-        self.create_subscription(Odometry, Topic.ODOM, self._on_odom, 10)
-        self.create_subscription(PoseStamped, Topic.GOAL, self._on_goal, latched)
-        self.create_subscription(PoseStamped, Topic.GOAL, self._on_goal, 10)
+        guard = self.reasons.guard
+        self.create_subscription(LaserScan, Topic.SCAN, guard('scan-failed', 'scan',
+                                                              self._on_scan),
+                                 qos_profile_sensor_data)
+        self.create_subscription(Odometry, Topic.ODOM, guard('odom-failed', 'odometry',
+                                                             self._on_odom), 10)
+        on_goal = guard('goal-failed', 'goal', self._on_goal)
+        self.create_subscription(PoseStamped, Topic.GOAL, on_goal, latched)
+        self.create_subscription(PoseStamped, Topic.GOAL, on_goal, 10)
         self.create_timer(1.0 / cfg.control_hz, self._on_tick)
         self._set_mode(IDLE, 'no goal yet')
         self.diagnostics = Diagnostics(self, self._diagnose, topic=cfg.diagnostics_topic)

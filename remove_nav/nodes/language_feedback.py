@@ -31,7 +31,7 @@ from remove_nav.core.actions import load_action_set
 from remove_nav.core.language import Translator, TranslatorSettings
 from remove_nav.core.language.grounding import View
 from remove_nav.core import protocol
-from remove_nav.core.protocol import HELP_REQUEST_SCHEMA, Topic
+from remove_nav.core.protocol import Topic
 from remove_nav.core.settings import setting, Settings
 from remove_nav.nodes import (Diagnostics, diagnostics_setting, OK, Readers, Reasons, run_node,
                               WARN)
@@ -140,7 +140,7 @@ class LanguageFeedbackNode(Node):
     # --- inputs --------------------------------------------------------------------------
     def _on_help(self, msg):
         try:
-            self._help = conversions.parse_json_msg(msg, HELP_REQUEST_SCHEMA)
+            self._help = conversions.help_request_from_msg(msg)
         except ValueError as exc:
             self.get_logger().warn(f'help request ignored: {exc}')
 

@@ -31,14 +31,6 @@ from remove_nav.core.protocol import Topic
 from remove_nav.nodes import Reasons
 
 
-def json_object(data: str) -> Optional[dict]:
-    """The JSON object a message carries, or None when it is not one (or too big or deep)."""
-    try:
-        return protocol.decode(data)
-    except ValueError:
-        return None
-
-
 def render(kind: str, payload: dict) -> str:
     """One line for the operator from a help request, feedback or state payload."""
     if kind == 'help':
@@ -70,7 +62,7 @@ class OperatorConsoleNode(Node):
                 kind, f'{kind} message', lambda m, kind=kind: self._show(kind, m)), qos)
 
     def _show(self, kind, msg):
-        payload = json_object(msg.data)
+        payload = protocol.decode_or_none(msg.data)
         if payload is None:
             self.get_logger().warn(f'unreadable {kind} message: {str(msg.data)[:80]!r}')
             return
@@ -141,7 +133,7 @@ class FleetConsoleNode(Node):
             self._handles[ns] = (publisher, subs)
 
     def _on(self, kind, ns, msg):
-        payload = json_object(msg.data)
+        payload = protocol.decode_or_none(msg.data)
         if payload is None:
             self.get_logger().warn(f'unreadable {kind} message from {ns}: '
                                    f'{str(msg.data)[:80]!r}')

@@ -22,6 +22,7 @@ from typing import Optional
 
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from nav_msgs.msg import OccupancyGrid, Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile
 from std_msgs.msg import Bool, String
@@ -32,7 +33,7 @@ from remove_nav.core.costmap import blind_depth_ahead, obstacle_layer_from_occup
 from remove_nav.core.executor import StepError
 from remove_nav.core.loop import HOLD_KEYS, HuskyEmbodiment, LoopConfig, RemoveLoop
 from remove_nav.core.policy import EnsemblePolicy, PolicyFileError
-from remove_nav.core.protocol import (ACTION_SEQUENCE_SCHEMA, HELP_REQUEST_SCHEMA, Mode,
+from remove_nav.core.protocol import (ACTION_SEQUENCE_SCHEMA, Mode,
                                       state_payload, through_indices, Topic)
 from remove_nav.core.settings import setting
 from remove_nav.nodes import (age_check, Diagnostics, diagnostics_setting, Latest,
@@ -91,8 +92,9 @@ class PolicyNode(Node):
         self._scan_period = None            # between maps [s], learnt from their stamps
         self._deferred = False              # a tick waits for the map due now
         self.blind_ahead = 0.0              # [m] of the stop zone the sensor cannot see
-        self.create_subscription(OccupancyGrid, Topic.COSTMAP, self.reasons.guard(
-            'costmap-failed', 'cost map', self._on_costmap), 10)
+        # Unguarded: decoding says why a map is unusable itself, and the tick it may run must
+        # fail as the timer's would.
+        self.create_subscription(OccupancyGrid, Topic.COSTMAP, self._on_costmap, 10)
         # A latched goal (the simulator, a late start) and a plain one (RViz, `ros2 topic
         # pub`): a transient-local reader never matches a volatile writer, so take both.
         on_goal = self.reasons.guard('goal-failed', 'goal', self._on_goal)
@@ -107,9 +109,15 @@ class PolicyNode(Node):
         # reliable one alike.
         self._stops = {Topic.EMERGENCY_STOP: False, Topic.SAFETY_STOP: False}
         for topic in self._stops:
-            self.create_subscription(Bool, topic, lambda msg, topic=topic: self._on_stop(
-                topic, msg), qos_profile_sensor_data)
+            self.create_subscription(Bool, topic, self.reasons.guard(
+                f'{topic}-failed', topic, lambda msg, topic=topic: self._on_stop(topic, msg)),
+                qos_profile_sensor_data)
         self.create_timer(1.0 / cfg.control_hz, self._on_timer)
+        # How long a tick waits for its scan's map: half a period of wall time, then it acts
+        # on the map it has (a map that is lost must not cost the period its command).
+        self._map_wait = self.create_timer(0.5 / cfg.control_hz, self._on_map_wait,
+                                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._map_wait.cancel()
         self._publish_state()
         self.diagnostics = Diagnostics(self, self._diagnose, topic=cfg.diagnostics_topic)
         # RViz: footprint, goal, the path driven and the help requests, twice a second, and
@@ -245,6 +253,13 @@ class PolicyNode(Node):
                 0.8 * self._scan_period + 0.2 * gap
         if self._deferred:
             self._deferred = False
+            self._map_wait.cancel()
+            self._on_tick()
+
+    def _on_map_wait(self):
+        self._map_wait.cancel()
+        if self._deferred:
+            self._deferred = False
             self._on_tick()
 
     def _map_due(self, now) -> bool:
@@ -252,8 +267,9 @@ class PolicyNode(Node):
         period, last = self._scan_period, self._map[1]
         if period is None or last is None:
             return False
-        due = last + period
-        # A map more than half a scan period late is not coming: the stale map holds.
+        # The latest scan instant by now, a lost map or two after the last one included; a
+        # map more than half a scan period late is not coming: the stale map holds.
+        due = last + period * max(1, math.floor((now - last) / period + 1e-3 / period))
         return due - 1e-3 <= now < due + 0.5 * period
 
     def _on_goal(self, msg):
@@ -275,8 +291,8 @@ class PolicyNode(Node):
             self._changed(transition)
 
     def _on_help(self, msg):
-        request = self.reasons.accept('help-bad', 'help request', conversions.parse_json_msg,
-                                      msg, HELP_REQUEST_SCHEMA)
+        request = self.reasons.accept('help-bad', 'help request',
+                                      conversions.help_request_from_msg, msg)
         if request is None:
             return
         # It acts on the next tick (at most a control period away), in every runner alike.
@@ -311,12 +327,14 @@ class PolicyNode(Node):
         """
         One tick per control period; when a scan falls on this instant, the tick waits for
         its map (``bench graph``: the command then follows the scan in a few ms, not a period
-        later), and when that map does not come, the next timer runs it.
+        later), at most half a period of wall time.
         """
-        if self._deferred:
+        if self._deferred:                  # the wait did not end it: act now
             self._deferred = False
+            self._map_wait.cancel()
         elif self._map_due(self.now()):
             self._deferred = True
+            self._map_wait.reset()
             return
         self._on_tick()
 

@@ -51,7 +51,8 @@ class UncertaintyMonitorNode(Node):
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.help_pub = self.create_publisher(String, Topic.HELP_REQUEST, 10)
         self.cp_pub = self.create_publisher(Vector3Stamped, Topic.CHANGEPOINT, 10)
-        self.create_subscription(Vector3Stamped, Topic.UNCERTAINTY, self._on_uncertainty, 10)
+        self.create_subscription(Vector3Stamped, Topic.UNCERTAINTY, self.reasons.guard(
+            'uncertainty-failed', 'uncertainty sample', self._on_uncertainty), 10)
         self.create_subscription(String, Topic.STATE, self.reasons.guard(
             'state-failed', 'state', self._on_state), latched)
         self.readers = Readers(self)
