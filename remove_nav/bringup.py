@@ -19,6 +19,7 @@ from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
                              SingleThreadedExecutor, TimeoutException)
 from rclpy.parameter import Parameter
 
+from remove_nav.core.loop import CONTROL_HZ
 from remove_nav.core.paths import config_dir
 
 DEFAULT_PARAMS = config_dir() / 'remove_nav.yaml'
@@ -63,7 +64,7 @@ def build_nodes(context=None, use_sim: bool = True, scenario: Optional[str] = No
         if real_time_factor is not None:
             overrides.append(Parameter('real_time_factor', value=float(real_time_factor)))
         if lockstep:
-            overrides.append(Parameter('lockstep_hz', value=20.0))
+            overrides.append(Parameter('lockstep_hz', value=CONTROL_HZ))
         nodes.append(HuskySimNode(driven=driven, parameter_overrides=overrides, **common))
         if operator == 'scripted':
             op = [p for p in overrides if p.name in ('scenario', 'seed')]
@@ -128,7 +129,7 @@ class Lockstep:
     :param control_hz: the policy's control rate [Hz].
     """
 
-    def __init__(self, nodes, context=None, control_hz: float = 20.0):
+    def __init__(self, nodes, context=None, control_hz: float = CONTROL_HZ):
         from remove_sim.sim_node import HuskySimNode
         # Several simulators (a fleet, one world per robot) step together; the first one's
         # clock is the graph's /clock.
@@ -195,7 +196,7 @@ class Lockstep:
 
 
 @contextlib.contextmanager
-def in_lockstep(nodes, context=None, control_hz: float = 20.0):
+def in_lockstep(nodes, context=None, control_hz: float = CONTROL_HZ):
     """A warmed-up :class:`Lockstep` of ``nodes`` for the block; destroys the nodes after."""
     step = Lockstep(nodes, context=context, control_hz=control_hz)
     try:

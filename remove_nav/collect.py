@@ -14,6 +14,7 @@ from tqdm import tqdm
 
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.costmap import CostmapConfig
+from remove_nav.core.loop import CONTROL_HZ
 from remove_nav.core.settings import ConfigError
 
 
@@ -28,7 +29,7 @@ def main(argv=None) -> int:
                         help='training world (default: train, obstacle-free, random goals)')
     parser.add_argument('--episodes', type=int, default=120, help='episodes (default 120)')
     parser.add_argument('--seed', type=int, default=0, help='seed (default 0)')
-    parser.add_argument('--control-hz', type=float, default=20.0,
+    parser.add_argument('--control-hz', type=float, default=CONTROL_HZ,
                         help='decision rate of the expert [Hz] (default 20)')
     parser.add_argument('--actions', default='husky', help='action set name or YAML path')
     parser.add_argument('--bag', metavar='PATH',

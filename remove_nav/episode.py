@@ -28,7 +28,7 @@ import numpy as np
 from remove_nav.core.costmap import CostmapBuilder, CostmapConfig
 from remove_nav.core.executor import told_distance
 from remove_nav.core.language.grounding import View
-from remove_nav.core.loop import HuskyEmbodiment, LoopConfig, RemoveLoop
+from remove_nav.core.loop import CONTROL_HZ, HuskyEmbodiment, LoopConfig, RemoveLoop
 from remove_nav.core.monitor import HelpMonitor, MonitorConfig
 from remove_nav.core.protocol import Mode
 from remove_nav.core.safety import velocity_limit
@@ -242,8 +242,9 @@ def free_driving_success(policy, episodes: int = 20, seed: int = 1000,
     return results
 
 
-def run_dwa_episode(world: HuskyWorld, config=None, seed: int = 0, control_hz: float = 20.0,
-                    goal_tolerance: float = 0.5, give_up_s: float = 0.0) -> EpisodeResult:
+def run_dwa_episode(world: HuskyWorld, config=None, seed: int = 0,
+                    control_hz: float = CONTROL_HZ, goal_tolerance: float = 0.5,
+                    give_up_s: float = 0.0) -> EpisodeResult:
     """
     Drive one episode with the DWA baseline: scans into its grid at the LiDAR rate, one
     decision per control period, no one to ask.

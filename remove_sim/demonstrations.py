@@ -15,6 +15,7 @@ import numpy as np
 from remove_nav.core.actions import ActionSet
 from remove_nav.core.costmap import CostmapBuilder, CostmapConfig
 from remove_nav.core.demonstrations import Demonstrations, DRIVING_ACTIONS, snap_to_action
+from remove_nav.core.loop import CONTROL_HZ
 from remove_sim.expert import GoalSeeker
 from remove_sim.scenario import Scenario
 from remove_sim.world import HuskyWorld
@@ -44,7 +45,7 @@ def drive_episode(world: HuskyWorld, expert: GoalSeeker, action_set: ActionSet,
 
 
 def collect(scenario: Scenario, action_set: ActionSet, episodes: int, seed: int = 0,
-            costmap: CostmapConfig = CostmapConfig(), control_hz: float = 20.0,
+            costmap: CostmapConfig = CostmapConfig(), control_hz: float = CONTROL_HZ,
             progress: Optional[Callable[[int, bool, int], None]] = None) -> Demonstrations:
     """
     Collect ``episodes`` expert episodes in ``scenario`` (randomised with seeds ``seed + i``).

@@ -23,6 +23,7 @@ from typing import Optional
 
 import numpy as np
 
+from remove_nav.core import husky
 from remove_nav.core.settings import setting, Settings
 from remove_sim.scenario import Obstacle, Scenario
 
@@ -69,22 +70,23 @@ class HuskyConfig(Settings):
     than a two-wheeled base's would), and so does this model's wheel-speed limit.
     """
 
-    max_linear_speed: float = setting(1.0, 'Largest |v| the base accepts [m/s].', low=0.0,
-                                      high=2.0)
-    max_angular_speed: float = setting(1.0, 'Largest |omega| the base accepts [rad/s].',
-                                       low=0.0, high=4.0)
-    max_linear_accel: float = setting(1.0, 'Linear acceleration limit [m/s^2].', low=0.1,
-                                      high=20.0)
-    max_angular_accel: float = setting(1.0, 'Angular acceleration limit [rad/s^2].', low=0.1,
-                                       high=40.0)
-    wheel_separation: float = setting(0.555, 'Distance between left and right wheels [m] '
-                                      "(diff_drive_controller's wheel_separation).", low=0.1,
-                                      high=2.0)
+    max_linear_speed: float = setting(
+        husky.MAX_LINEAR_SPEED, 'Largest |v| the base accepts [m/s].', low=0.0, high=2.0)
+    max_angular_speed: float = setting(
+        husky.MAX_ANGULAR_SPEED, 'Largest |omega| the base accepts [rad/s].', low=0.0, high=4.0)
+    max_linear_accel: float = setting(
+        husky.MAX_LINEAR_ACCEL, 'Linear acceleration limit [m/s^2].', low=0.1, high=20.0)
+    max_angular_accel: float = setting(
+        husky.MAX_ANGULAR_ACCEL, 'Angular acceleration limit [rad/s^2].', low=0.1, high=40.0)
+    wheel_separation: float = setting(
+        husky.WHEEL_SEPARATION, "Distance between left and right wheels [m] "
+        "(diff_drive_controller's wheel_separation).", low=0.1, high=2.0)
     wheel_separation_multiplier: float = setting(
-        1.875, 'Skid-steer slip: the controller turns a command into wheel speeds with '
-               'wheel_separation times this (Clearpath A200: 1.875).', low=0.5, high=5.0)
-    wheel_radius: float = setting(0.1651, 'Wheel radius used by the skid-steer model [m].',
-                                  low=0.05, high=0.5)
+        husky.WHEEL_SEPARATION_MULTIPLIER, 'Skid-steer slip: the controller turns a command '
+        'into wheel speeds with wheel_separation times this (Clearpath A200: 1.875).', low=0.5,
+        high=5.0)
+    wheel_radius: float = setting(husky.WHEEL_RADIUS, 'Wheel radius used by the skid-steer '
+                                  'model [m].', low=0.05, high=0.5)
     physics_rate_hz: float = setting(240.0, 'Physics sub-steps per simulated second [Hz].',
                                      low=60.0, high=2000.0)
     urdf: str = setting('husky/husky.urdf', 'Robot URDF, relative to pybullet_data.')

@@ -9,7 +9,6 @@ a 20 Hz control loop, and memory that does not grow with the number of updates.
 """
 
 import argparse
-import json
 import sys
 import time
 import tracemalloc
@@ -17,10 +16,12 @@ import tracemalloc
 import numpy as np
 from tqdm import tqdm
 
+from remove_nav.benchmarks import write_json
 from remove_nav.core.changepoint import ChangepointConfig, OnlineChangepointDetector
+from remove_nav.core.loop import CONTROL_HZ
 
 TARGET_US = 100.0
-CONTROL_PERIOD_S = 0.05
+CONTROL_PERIOD_S = 1.0 / CONTROL_HZ
 BATCH = 1000
 EPISODE = 5000
 OBSTACLE = 40
@@ -174,9 +175,7 @@ def run(argv=None) -> dict:
           f'more updates')
     print(f'  help requests      {len(helps):8d}    {flagged} of {len(starts)} 10x regimes '
           f'flagged within 5 samples, {result["false_requests"]} false')
-    if args.json:
-        with open(args.json, 'w') as f:
-            json.dump(result, f, indent=2)
+    write_json(args.json, result)
     return result
 
 

@@ -7,12 +7,12 @@ one update under 0.3 ms, 0.3 % of the 100 ms period of a 10 Hz LiDAR.
 """
 
 import argparse
-import json
 import math
 import time
 
 import numpy as np
 
+from remove_nav.benchmarks import write_json
 from remove_nav.core.costmap import CostmapBuilder, CostmapConfig
 from remove_nav.core.features import PCAFeaturizer
 
@@ -148,7 +148,5 @@ def run(argv=None) -> dict:
     print(f'  update p95           {update_p95:8.4f} ms')
     print(f'  features median      {features_median:8.4f} ms  (k = {featurizer.k}, '
           f'p95 {features_p95:.4f} ms)')
-    if args.json:
-        with open(args.json, 'w') as f:
-            json.dump(result, f, indent=2)
+    write_json(args.json, result)
     return result

@@ -8,20 +8,21 @@ decomposition, as the ``policy`` node runs them; measured on cost maps built fro
 """
 
 import argparse
-import json
 import math
 import time
 
 import numpy as np
 import torch
 
+from remove_nav.benchmarks import write_json
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.costmap import CostmapBuilder, CostmapConfig
 from remove_nav.core.features import PCAFeaturizer
+from remove_nav.core.loop import CONTROL_HZ
 from remove_nav.core.policy import EnsemblePolicy, PolicyConfig
 from remove_nav.core.uncertainty import decompose
 
-CONTROL_PERIOD_S = 0.05
+CONTROL_PERIOD_S = 1.0 / CONTROL_HZ
 TARGET_FRACTION = 0.01
 BEAMS = 720
 _MAPS = 64
@@ -162,9 +163,7 @@ def run(argv=None) -> dict:
           f'{100 * result["step_fraction_p95"]:.2f} % (p95) of a '
           f'{1e3 * CONTROL_PERIOD_S:.0f} ms control period; target < '
           f'{100 * TARGET_FRACTION:.0f} %: {"met" if result["target_met"] else "NOT met"}')
-    if args.json:
-        with open(args.json, 'w') as f:
-            json.dump(result, f, indent=2)
+    write_json(args.json, result)
     return result
 
 

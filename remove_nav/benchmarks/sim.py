@@ -6,11 +6,12 @@ seeker through scenario 1's obstacles. Target: at least 30x real time on a 2-cor
 """
 
 import argparse
-import json
 import time
 
 import numpy as np
 
+from remove_nav.benchmarks import write_json
+from remove_nav.core.loop import CONTROL_HZ
 from remove_sim import HuskyWorld, load_scenario
 from remove_sim.expert import GoalSeeker
 
@@ -25,7 +26,7 @@ def run(argv=None) -> dict:
     parser.add_argument('--scenario', default='scenario1', help='scenario to drive through')
     parser.add_argument('--sim-seconds', type=float, default=60.0,
                         help='simulated seconds per run (default 60)')
-    parser.add_argument('--control-hz', type=float, default=20.0,
+    parser.add_argument('--control-hz', type=float, default=CONTROL_HZ,
                         help='command rate; the world steps this often (default 20)')
     parser.add_argument('--json', metavar='PATH', help='also write the results as JSON')
     args = parser.parse_args(argv)
@@ -79,7 +80,5 @@ def run(argv=None) -> dict:
           f'({substeps} sub-steps per {1e3 * dt:.0f} ms control step)')
     if setup:
         print(f'  (excluded: {setup:.2f} s building new worlds after collisions or goals)')
-    if args.json:
-        with open(args.json, 'w') as f:
-            json.dump(result, f, indent=2)
+    write_json(args.json, result)
     return result

@@ -26,11 +26,13 @@ import time
 import numpy as np
 import yaml
 
+from remove_nav.benchmarks import write_json
+from remove_nav.core.loop import CONTROL_HZ
 from remove_nav.core.protocol import Mode, Topic
 
 NODES = ('husky_sim', 'costmap_builder', 'policy', 'uncertainty_monitor', 'language_feedback')
 LIDAR_HZ = 40.0
-CONTROL_PERIOD_S = 0.05
+CONTROL_PERIOD_S = 1.0 / CONTROL_HZ
 
 
 def _scenario(folder: pathlib.Path) -> pathlib.Path:
@@ -251,10 +253,7 @@ def run(argv=None) -> dict:
           f'worst {c["gap_worst_ms"]} ms (period {c["period_ms"]:g} ms); scans '
           f'{result["scans"]}, without a cost map {result["scans_without_cost_map"]}; stale '
           f'input reports {result["stale_input_reports"]}')
-    if args.json:
-        path = pathlib.Path(args.json)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(result, indent=2) + '\n')
+    write_json(args.json, result)
     return result
 
 

@@ -23,7 +23,6 @@ benchmark just does not simulate the wait).
 
 import argparse
 import dataclasses
-import json
 import math
 import multiprocessing
 import pathlib
@@ -33,6 +32,7 @@ from typing import List
 
 import numpy as np
 
+from remove_nav.benchmarks import write_json
 from remove_nav.core import husky
 from remove_nav.core.protocol import Mode
 
@@ -561,8 +561,8 @@ def run(argv=None) -> dict:
     out.with_suffix('.md').write_text(table)
     if not args.no_figure:
         figure(report, records, out.with_suffix('.png'))
-    out.write_text(json.dumps(report, indent=2))
-    (out.parent / f'{out.stem}_trials.json').write_text(json.dumps(records))
+    write_json(out, report)
+    write_json(out.parent / f'{out.stem}_trials.json', records, indent=None)
     print(table)
     print(f'wrote {out}, {out.with_suffix(".md")}'
           + ('' if args.no_figure else f', {out.with_suffix(".png")}')

@@ -22,6 +22,7 @@ from typing import Optional, Tuple
 import numpy as np
 
 from remove_nav.core import husky
+from remove_nav.core.loop import CONTROL_HZ
 from remove_nav.core.navfn import ObstacleGrid, navigation_function
 from remove_nav.core.settings import setting, Settings
 
@@ -30,17 +31,18 @@ from remove_nav.core.settings import setting, Settings
 class DWAConfig(Settings):
     """DWA parameters, named as in Nav2's DWB and costmap (PythonRobotics where DWB has none)."""
 
-    max_vel_x: float = setting(1.0, 'Largest forward speed [m/s] (Husky A200).', low=0.0,
-                               high=5.0)
+    max_vel_x: float = setting(husky.MAX_LINEAR_SPEED, 'Largest forward speed [m/s] (Husky '
+                               'A200).', low=0.0, high=5.0)
     min_vel_x: float = setting(0.0, 'Smallest forward speed [m/s]; 0: no reversing.',
                                low=-5.0, high=5.0)
-    max_vel_theta: float = setting(1.0, 'Largest |omega| [rad/s].', low=0.0, high=5.0)
-    acc_lim_x: float = setting(1.0, 'Linear acceleration limit [m/s^2] (Husky A200, Jazzy).',
-                               low=0.01, high=50.0)
-    acc_lim_theta: float = setting(1.0, 'Angular acceleration limit [rad/s^2].', low=0.01,
-                                   high=100.0)
-    control_period: float = setting(0.05, 'Time the window spans: one control period [s].',
-                                    low=0.001, high=1.0)
+    max_vel_theta: float = setting(husky.MAX_ANGULAR_SPEED, 'Largest |omega| [rad/s].',
+                                   low=0.0, high=5.0)
+    acc_lim_x: float = setting(husky.MAX_LINEAR_ACCEL, 'Linear acceleration limit [m/s^2] '
+                               '(Husky A200, Jazzy).', low=0.01, high=50.0)
+    acc_lim_theta: float = setting(husky.MAX_ANGULAR_ACCEL, 'Angular acceleration limit '
+                                   '[rad/s^2].', low=0.01, high=100.0)
+    control_period: float = setting(1.0 / CONTROL_HZ, 'Time the window spans: one control '
+                                    'period [s].', low=0.001, high=1.0)
     sim_time: float = setting(1.5, 'Forward simulation horizon of each sample [s].', low=0.1,
                               high=10.0)
     sim_granularity: float = setting(0.1, 'Time between trajectory points [s].', low=0.01,

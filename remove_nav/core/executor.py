@@ -16,6 +16,7 @@ import dataclasses
 import math
 from typing import Iterable, Mapping, Optional, Tuple
 
+from remove_nav.core import husky
 from remove_nav.core.actions import Action, ActionSet
 from remove_nav.core.settings import Settings, setting
 
@@ -38,14 +39,17 @@ class ExecutorConfig(Settings):
     """Limits, tolerances and timeouts of the step executor."""
 
     max_linear_speed: float = setting(
-        1.0, 'Largest |v| the executor ever commands [m/s].', low=0.01, high=5.0)
+        husky.MAX_LINEAR_SPEED, 'Largest |v| the executor ever commands [m/s].', low=0.01,
+        high=5.0)
     max_angular_speed: float = setting(
-        1.0, 'Largest |omega| the executor ever commands [rad/s].', low=0.01, high=5.0)
+        husky.MAX_ANGULAR_SPEED, 'Largest |omega| the executor ever commands [rad/s].',
+        low=0.01, high=5.0)
     max_linear_accel: float = setting(
-        1.0, 'Deceleration the base manages [m/s^2] (Husky A200, Jazzy): a step brakes in '
-        'time to stop at its end.', low=0.05, high=20.0)
+        husky.MAX_LINEAR_ACCEL, 'Deceleration the base manages [m/s^2] (Husky A200, Jazzy): '
+        'a step brakes in time to stop at its end.', low=0.05, high=20.0)
     max_angular_accel: float = setting(
-        1.0, 'Angular deceleration the base manages [rad/s^2].', low=0.05, high=40.0)
+        husky.MAX_ANGULAR_ACCEL, 'Angular deceleration the base manages [rad/s^2].', low=0.05,
+        high=40.0)
     distance_tolerance_m: float = setting(
         0.02, 'A metres step is complete when less than this remains [m].', low=0.001, high=0.5)
     angle_tolerance_deg: float = setting(

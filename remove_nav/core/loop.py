@@ -35,16 +35,21 @@ from remove_nav.core.safety import obstacle_in_path, ProgressWatch, velocity_lim
 from remove_nav.core.settings import setting, Settings
 
 
+CONTROL_HZ = 20.0
+"""The control rate every runner ticks at [Hz] (Nav2's controller default): the ``policy``
+node's ``control_hz``, the lockstep's and the in-process episode's period."""
+
+
 @dataclasses.dataclass(frozen=True)
 class LoopConfig(Settings):
     """The loop's settings (the ``policy`` node's parameters)."""
 
-    control_hz: float = setting(20.0, 'Control rate [Hz] (Nav2 controller default).',
+    control_hz: float = setting(CONTROL_HZ, 'Control rate [Hz] (Nav2 controller default).',
                                 low=1.0, high=200.0, read_only=True)
-    max_linear_speed: float = setting(1.0, 'No command ever exceeds this |v| [m/s].', low=0.0,
-                                      high=5.0)
-    max_angular_speed: float = setting(1.0, 'No command ever exceeds this |omega| [rad/s].',
-                                       low=0.0, high=5.0)
+    max_linear_speed: float = setting(husky.MAX_LINEAR_SPEED, 'No command ever exceeds this '
+                                      '|v| [m/s].', low=0.0, high=5.0)
+    max_angular_speed: float = setting(husky.MAX_ANGULAR_SPEED, 'No command ever exceeds this '
+                                       '|omega| [rad/s].', low=0.0, high=5.0)
     costmap_timeout_s: float = setting(0.5, 'A cost map older than this means zero velocity '
                                        '[s].', low=0.01, high=10.0)
     odom_timeout_s: float = setting(0.5, 'Odometry older than this means zero velocity [s].',

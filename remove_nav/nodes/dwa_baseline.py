@@ -24,6 +24,7 @@ from std_msgs.msg import String
 from remove_nav import conversions
 from remove_nav.core.costmap import check_scan, ScanError
 from remove_nav.core.dwa import DWAConfig, DWAPlanner, scan_points
+from remove_nav.core.loop import CONTROL_HZ
 from remove_nav.core.safety import velocity_limit
 from remove_nav.core.settings import setting, Settings
 from remove_nav.core.protocol import Mode, state_payload, Topic
@@ -40,7 +41,7 @@ IDLE, NAVIGATING, GOAL_REACHED = Mode.IDLE, Mode.NAVIGATING, Mode.GOAL_REACHED
 class DWANodeConfig(Settings):
     """Parameters of the ``dwa_baseline`` node."""
 
-    control_hz: float = setting(20.0, 'Control rate [Hz] (the policy node\'s); keep '
+    control_hz: float = setting(CONTROL_HZ, 'Control rate [Hz] (the policy node\'s); keep '
                                 'dwa.control_period at its inverse.', low=1.0, high=200.0,
                                 read_only=True)
     cmd_vel_stamped: bool = setting(True, 'Publish cmd_vel as TwistStamped (Clearpath Jazzy '
