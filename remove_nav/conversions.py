@@ -275,8 +275,3 @@ def help_request_from_msg(msg: String) -> dict:
     :raises ValueError: with a reason a person can act on.
     """
     return protocol.checked_help_request(protocol.decode(msg.data, protocol.HELP_REQUEST_SCHEMA))
-
-
-def json_payload(msg: String, schema: Optional[str] = None) -> Optional[dict]:
-    """The JSON object a ``std_msgs/String`` carries, or None when it is not a usable one."""
-    return protocol.decode_or_none(msg.data, schema)

@@ -25,8 +25,7 @@ def _observer(context, namespace=None):
     from rclpy.qos import DurabilityPolicy, QoSProfile
     from std_msgs.msg import String
 
-    from remove_nav.conversions import json_payload
-    from remove_nav.core.protocol import Mode, SIM_STATUS_SCHEMA, Topic
+    from remove_nav.core.protocol import decode_or_none, Mode, SIM_STATUS_SCHEMA, Topic
 
     class Observer(Node):
         def __init__(self):
@@ -46,23 +45,23 @@ def _observer(context, namespace=None):
 
         # Anything on the domain may publish here: only what decodes is kept.
         def _sequence(self, msg):
-            payload = json_payload(msg)
+            payload = decode_or_none(msg.data)
             if payload is not None:
                 self.sequences.append(payload)
 
         def _status(self, msg):
-            self.status = json_payload(msg, SIM_STATUS_SCHEMA) or self.status
+            self.status = decode_or_none(msg.data, SIM_STATUS_SCHEMA) or self.status
 
         def _state(self, msg):
-            self.mode = (json_payload(msg) or {}).get('mode', self.mode)
+            self.mode = (decode_or_none(msg.data) or {}).get('mode', self.mode)
 
         def _help(self, msg):
-            payload = json_payload(msg)
+            payload = decode_or_none(msg.data)
             if payload is not None and not payload.get('republished'):
                 self.helps.append(payload)
 
         def _feedback(self, msg):
-            payload = json_payload(msg)
+            payload = decode_or_none(msg.data)
             if payload is not None and payload.get('status') in ('accepted', 'rejected',
                                                                  'confirm'):
                 self.feedback.append(payload)

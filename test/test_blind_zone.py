@@ -12,8 +12,8 @@ from remove_nav.core.costmap import CostmapBuilder
 from remove_nav.core.loop import HuskyEmbodiment, LoopConfig, RemoveLoop
 from remove_nav.core.policy import EnsemblePolicy
 from remove_nav.core.protocol import Mode
-from remove_nav.core.transport import obstacle_layer_as_sent, scan_as_sent
 from remove_sim import HuskyWorld, load_scenario
+from stepping import sensed_layer
 
 STEPS = [{'action': 'forward', 'amount': 1.5}, {'action': 'turn_left', 'amount': 90.0},
          {'action': 'forward', 'amount': 1.0}]
@@ -46,12 +46,7 @@ def carry_out(scenario, remember=True):
             if k % 2 == 0:
                 if not remember:          # the scan alone, as a map without memory has it
                     builder = CostmapBuilder(loop.body.costmap)
-                scan = world.scan()
-                grid = builder.update(**scan_as_sent(scan.ranges, scan.angle_min,
-                                                     scan.angle_increment, scan.range_min,
-                                                     scan.range_max),
-                                      robot_pose=world.pose(), goal=world.goal)
-                layer = obstacle_layer_as_sent(grid, builder.config)
+                layer = sensed_layer(world, builder)
             tick = loop.step(t, world.pose(), t, layer, t)
             if tick.mode != Mode.EXECUTING_FEEDBACK:
                 return '; '.join(tr.reason for tr in tick.transitions)

@@ -71,17 +71,18 @@ def test_no_map_until_odometry_and_goal(graph):
     assert driver.maps == [] and node.maps_published == 0
 
 
-def test_scan_becomes_an_occupancy_grid_with_the_obstacle_ahead(graph):
-    node, driver, executor = graph
+def first_map(driver, executor):
+    """A goal, then odometry and a scan until the first cost map comes; that map."""
     driver.goal_pub.publish(conversions.pose_stamped_msg(10.0, 0.0, 0.0, 0.0))
     settle(executor)
+    assert spin_until(executor, lambda: driver.maps, timeout_s=5.0,
+                      every=lambda: (driver.send_odom(), driver.send_scan()))
+    return driver.maps[-1]
 
-    def send():
-        driver.send_odom()
-        driver.send_scan()
 
-    assert spin_until(executor, lambda: driver.maps, every=send, timeout_s=5.0)
-    msg = driver.maps[-1]
+def test_scan_becomes_an_occupancy_grid_with_the_obstacle_ahead(graph):
+    node, driver, executor = graph
+    msg = first_map(driver, executor)
     cfg = CostmapConfig()
     assert msg.header.frame_id == 'base_link'
     assert (msg.info.width, msg.info.height) == (cfg.size_cells, cfg.size_cells)
@@ -144,13 +145,7 @@ def test_a_velodyne_s_blind_zone_is_said_and_marked_unknown():
             Parameter('laser_range_min', value=0.9)])
         driver = Driver(context=context)
         with executor_with(context, node, driver) as executor:
-            driver.goal_pub.publish(conversions.pose_stamped_msg(10.0, 0.0, 0.0, 0.0))
-            settle(executor)
-
-            def send():
-                driver.send_odom()
-                driver.send_scan()
-            assert spin_until(executor, lambda: driver.maps, every=send, timeout_s=5.0)
+            first_map(driver, executor)
             level, message, values = node._blind_check()[1:]
     assert level == 1 and '0.40 m ahead of the front bumper is blind' in message
     assert values['blind_ahead_of_bumper'] == '0.400'

@@ -234,7 +234,7 @@ def carry_out(scene, seed, pose, text, policy, translator):
     import dataclasses
     from remove_nav.core.loop import HuskyEmbodiment, LoopConfig, RemoveLoop
     from remove_nav.core.protocol import Mode
-    from remove_nav.core.transport import obstacle_layer_as_sent, scan_as_sent
+    from stepping import sensed_layer
     from remove_sim.scenario import Pose2D
     from remove_sim.world import HuskyWorld
 
@@ -251,12 +251,7 @@ def carry_out(scene, seed, pose, text, policy, translator):
         for k in range(1200):
             t = world.time
             if k % 2 == 0:
-                scan = world.scan()
-                grid = builder.update(**scan_as_sent(scan.ranges, scan.angle_min,
-                                                     scan.angle_increment, scan.range_min,
-                                                     scan.range_max),
-                                      robot_pose=world.pose(), goal=world.goal)
-                layer = obstacle_layer_as_sent(grid, builder.config)
+                layer = sensed_layer(world, builder)
             tick = loop.step(t, world.pose(), t, layer, t)
             if tick.mode != Mode.EXECUTING_FEEDBACK:
                 ended = f"{tick.mode}: {'; '.join(tr.reason for tr in tick.transitions)}"

@@ -259,6 +259,17 @@ class Platform(Node):
         now = self.get_clock().now().nanoseconds * 1e-9
         self.odom_pub.publish(conversions.odometry_msg(0.0, 0.0, 0.0, 0.0, 0.0, now))
 
+    def until_it_exits(self, proc, executor, log, timeout_s):
+        """Publish odometry until ``proc`` exits (killed after ``timeout_s``); its log."""
+        try:
+            spin_until(executor, lambda: proc.poll() is not None, timeout_s=timeout_s,
+                       every=self.tick)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait(timeout=5)
+        return log.read_text()
+
 
 @pytest.mark.parametrize('name', ['husky_sim', 'scripted_operator'])
 def test_a_simulator_refuses_to_start_beside_a_robot(tmp_path, name):
@@ -267,13 +278,7 @@ def test_a_simulator_refuses_to_start_beside_a_robot(tmp_path, name):
         with executor_with(context, platform) as executor:
             spin_until(executor, lambda: False, timeout_s=0.5, every=platform.tick)
             proc = start(name, log_dir=tmp_path, namespace='a200_0000')
-            try:
-                spin_until(executor, lambda: proc.poll() is not None, timeout_s=30,
-                           every=platform.tick)
-            finally:
-                if proc.poll() is None:
-                    proc.kill()
-    log = (tmp_path / f'{name}.log').read_text()
+            log = platform.until_it_exits(proc, executor, tmp_path / f'{name}.log', 30)
     assert proc.returncode == 2, log
     assert 'refuses to run: /a200_0000/ekf_node publishes /a200_0000/odom' in log, log
     assert 'Traceback' not in log
@@ -293,12 +298,10 @@ def test_a_simulator_stops_when_a_robot_appears_beside_it(tmp_path, name):
                 assert spin_until(executor, lambda: heard, timeout_s=30), 'it never ran'
             platform = Platform(context=context)
             with executor_with(context, platform) as executor:
-                spin_until(executor, lambda: proc.poll() is not None, timeout_s=10,
-                           every=platform.tick)
+                log = platform.until_it_exits(proc, executor, tmp_path / f'{name}.log', 10)
     finally:
         if proc.poll() is None:
             proc.kill()
-    log = (tmp_path / f'{name}.log').read_text()
     assert proc.returncode == 2 and 'refuses to run' in log, log
 
 

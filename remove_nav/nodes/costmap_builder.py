@@ -127,10 +127,10 @@ class CostmapBuilderNode(Node):
 
     def _note_blind_zone(self, range_min):
         """Say once (and again if it changes) when the blind zone reaches past the bumper."""
+        if self._blind is not None and self._blind[0] == range_min:
+            return                          # every scan: the same as the last one
         lx, ly, _ = self.config.laser_pose or (0.0, 0.0, 0.0)
         reach = lx + math.sqrt(range_min ** 2 - ly ** 2) if range_min > abs(ly) else -math.inf
-        if self._blind is not None and self._blind[0] == range_min:
-            return
         self._blind = (range_min, reach)
         _, level, message, _ = self._blind_check()
         if level != OK:

@@ -36,9 +36,8 @@ from remove_nav.core.policy import EnsemblePolicy, PolicyFileError
 from remove_nav.core.protocol import (ACTION_SEQUENCE_SCHEMA, Mode,
                                       state_payload, through_indices, Topic)
 from remove_nav.core.settings import setting
-from remove_nav.nodes import (age_check, Diagnostics, diagnostics_setting, Latest,
-                              navigators_check, OK, Readers, Reasons, run_node, stop_before_exit,
-                              WARN)
+from remove_nav.nodes import (age_check, Diagnostics, diagnostics_setting, navigators_check, OK,
+                              Readers, Reasons, run_node, stop_before_exit, WARN)
 from remove_nav.params import declare_settings
 
 
@@ -214,7 +213,7 @@ class PolicyNode(Node):
     # --- inputs --------------------------------------------------------------------------
     def _decode_costmap(self, msg):
         """
-        ``(obstacle layer, stamp)`` of a ``remove/costmap``; ``Latest.KEEP`` for one that
+        ``(obstacle layer, stamp)`` of a ``remove/costmap``; None for one that
         cannot be used (said once): the last good map guards until it is stale.
         """
         cfg = self.costmap_config
@@ -226,12 +225,12 @@ class PolicyNode(Node):
                 f'{info.resolution:.4g} m, but the policy was trained on {cfg.size_cells} x '
                 f'{cfg.size_cells} of {cfg.resolution:.4g} m; set costmap_builder\'s costmap.* '
                 f'parameters to the policy\'s (its manifest lists them)'))
-            return Latest.KEEP
+            return None
         self.reasons.clear('costmap-shape')
         layer = self.reasons.accept('costmap-data', 'cost map', obstacle_layer_from_occupancy,
                                     msg.data, cfg)
         if layer is None:
-            return Latest.KEEP
+            return None
         loop = self.config
         # The largest seen: a remembered obstacle in the zone hides its blindness, the
         # sensor's blind zone stays.
@@ -243,7 +242,7 @@ class PolicyNode(Node):
 
     def _on_costmap(self, msg):
         decoded = self._decode_costmap(msg)
-        if decoded is Latest.KEEP:
+        if decoded is None:
             return
         last = self._map[1]
         self._map = decoded
@@ -251,16 +250,18 @@ class PolicyNode(Node):
             gap = decoded[1] - last
             self._scan_period = gap if self._scan_period is None else \
                 0.8 * self._scan_period + 0.2 * gap
-        if self._deferred:
-            self._deferred = False
-            self._map_wait.cancel()
+        if self._end_wait():
             self._on_tick()
 
     def _on_map_wait(self):
-        self._map_wait.cancel()
-        if self._deferred:
-            self._deferred = False
+        if self._end_wait():
             self._on_tick()
+
+    def _end_wait(self) -> bool:
+        """Stop waiting for a map; whether a tick was waiting (and so is due now)."""
+        self._map_wait.cancel()
+        waiting, self._deferred = self._deferred, False
+        return waiting
 
     def _map_due(self, now) -> bool:
         """A scan was due by now and its map is on its way (it takes a few ms)."""
@@ -329,10 +330,8 @@ class PolicyNode(Node):
         its map (``bench graph``: the command then follows the scan in a few ms, not a period
         later), at most half a period of wall time.
         """
-        if self._deferred:                  # the wait did not end it: act now
-            self._deferred = False
-            self._map_wait.cancel()
-        elif self._map_due(self.now()):
+        # A tick still waiting (the wait did not end it) acts now, in this period's place.
+        if not self._end_wait() and self._map_due(self.now()):
             self._deferred = True
             self._map_wait.reset()
             return
