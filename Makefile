@@ -9,6 +9,10 @@ STAMP := $(VENV)/.installed
 LLAMA_CMAKE_ARGS := -DGGML_NATIVE=OFF -DGGML_AVX=ON -DGGML_AVX2=ON -DGGML_FMA=ON \
 	-DGGML_F16C=ON -DGGML_AVX512=OFF -DGGML_OPENMP=OFF
 PYTEST_ARGS ?=
+# Independent test files run in parallel, one pytest-xdist worker per core (each worker has its
+# own ROS_DOMAIN_ID: test/conftest.py); TEST_WORKERS=0 runs them in one process.
+TEST_WORKERS ?= 2
+PARALLEL := $(if $(filter 0,$(TEST_WORKERS)),-p no:xdist,-n $(TEST_WORKERS) --dist loadfile)
 
 NOBLE_VENV ?= .venv-noble
 
@@ -29,10 +33,10 @@ demo: $(STAMP)
 	$(VENV)/bin/remove-nav demo
 
 test: $(STAMP)
-	$(PY) -m pytest -ra $(PYTEST_ARGS)
+	$(PY) -m pytest -ra $(PARALLEL) $(PYTEST_ARGS)
 
 test-fast: $(STAMP)
-	$(PY) -m pytest -ra -m 'not slow' $(PYTEST_ARGS)
+	$(PY) -m pytest -ra -m 'not slow' $(PARALLEL) $(PYTEST_ARGS)
 
 # Ubuntu 24.04's versions (numpy 1.26, ...): the code must run beside /opt/ros/jazzy.
 check-noble:

@@ -40,6 +40,6 @@ setup(
     entry_points={
         'console_scripts': [f'{name} = {target if ":" in target else target + ":main"}'
                             for name, target in NODES.items()]
-        + ['remove-nav = remove_nav.cli:main'],
+        + ['remove-nav = remove_nav.commands.cli:main'],
     },
 )

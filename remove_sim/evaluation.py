@@ -2,7 +2,7 @@
 What the simulated world knows that the robot does not: distances to its obstacles, and the
 views of the novelty calibration sets (the expert driving up to each obstacle).
 
-Driving the policy itself is the application's: :mod:`remove_nav.episode`.
+Driving the policy itself is the application's: :mod:`remove_nav.runners.episode`.
 """
 
 import dataclasses

@@ -8,7 +8,7 @@ The grid-world study's figures, in the form the paper shows them (PAPER.md secti
 - ``gridworld_visual.png``: the visual world and the CNNs' uncertainty along a path with the
   obstacle in the image and with it taken out.
 
-Each function takes the study (``remove_nav.gridworld.Study``) and a path; matplotlib is only
+Each function takes the study (``remove_nav.runners.gridworld_study.Study``) and a path; matplotlib is only
 imported here, with the Agg backend.
 """
 

@@ -98,7 +98,7 @@ class HuskySimNode(Node):
         """
         :param driven: no loop of its own: a lockstep driver in the same process calls
             :meth:`publish_odometry`, :meth:`publish_scan`, :meth:`publish_clock` and
-            :meth:`advance` (:func:`remove_nav.bringup.lockstep`).
+            :meth:`advance` (:func:`remove_nav.runners.bringup.lockstep`).
         """
         super().__init__('husky_sim', **kwargs)
         self.config = declare_settings(self, SimNodeConfig)

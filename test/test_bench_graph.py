@@ -11,7 +11,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.ros]
 
 def test_bench_graph_writes_every_config_and_node(tmp_path):
     path = tmp_path / 'graph.json'
-    done = subprocess.run([sys.executable, '-m', 'remove_nav.cli', 'bench', 'graph',
+    done = subprocess.run([sys.executable, '-m', 'remove_nav', 'bench', 'graph',
                            '--seconds', '4', '--warm-up', '10', '--json', str(path)],
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]

@@ -37,7 +37,7 @@ class Watcher(Node):
 
 def test_up_drives_to_the_goal_in_real_time_asks_once_and_stops_on_ctrl_c(tmp_path):
     log = open(tmp_path / 'up.log', 'w')
-    up = subprocess.Popen([sys.executable, '-m', 'remove_nav.cli', 'up', '--scenario', 'tree',
+    up = subprocess.Popen([sys.executable, '-m', 'remove_nav', 'up', '--scenario', 'tree',
                            '--operator', 'scripted', '--ros-args', '-p',
                            'translator.llm.enabled:=false'],
                           stdout=log, stderr=subprocess.STDOUT)

@@ -7,9 +7,9 @@ import sys
 
 import pytest
 
-from remove_nav import demo
-from remove_nav.replay import replay_bag
-from remove_nav.runlog import RunLog
+from remove_nav.commands import demo
+from remove_nav.runners.replay import replay_bag
+from remove_nav.bags.runlog import RunLog
 
 pytestmark = [pytest.mark.slow, pytest.mark.ros]
 CONTROL_PERIOD = 0.05
@@ -62,7 +62,7 @@ def test_three_robots_one_person_every_goal_and_no_answer_to_the_wrong_robot(tmp
     import subprocess
     import sys
     out = tmp_path / 'fleet'
-    done = subprocess.run([sys.executable, '-m', 'remove_nav.cli', 'demo', '--robots', '3',
+    done = subprocess.run([sys.executable, '-m', 'remove_nav', 'demo', '--robots', '3',
                            '--no-llm', '--out', str(out)], capture_output=True, text=True,
                           timeout=900)
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]

@@ -7,7 +7,7 @@ from remove_nav.core.executor import told_distance
 from remove_nav.core.loop import LoopConfig
 from remove_nav.core.language import Translator
 from remove_nav.core.policy import EnsemblePolicy
-from remove_nav.episode import run_episode
+from remove_nav.runners.episode import run_episode
 from remove_nav.core.monitor import MonitorConfig
 from remove_sim import HuskyWorld, load_scenario
 from remove_sim.operator import ScriptedOperator

@@ -25,7 +25,7 @@ from remove_nav.core.language.grounding import Grounder, View
 from remove_nav.core.language.references import find_references
 from remove_nav.benchmarks.grounding import check_case, clearance, far_side, \
     grounding_cases, poses_along, rear_along
-from remove_nav.translate import view_at
+from remove_nav.runners.scene import view_at
 from remove_sim.scenario import load_scenario
 
 DATA = pathlib.Path(__file__).parent / 'data'
@@ -200,7 +200,7 @@ def test_labelled_grounding_cases(translator):
 
 
 def test_translate_cli_grounds_in_the_scene():
-    cmd = [sys.executable, '-m', 'remove_nav.cli', 'translate', '--no-llm', '--scene', 'tree',
+    cmd = [sys.executable, '-m', 'remove_nav', 'translate', '--no-llm', '--scene', 'tree',
            '--seed', '0', '--pose', '5.2', '0', '0', 'pass the tree on the right']
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr

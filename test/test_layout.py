@@ -1,9 +1,12 @@
 """
-The dependency rules of DESIGN.md section 2, enforced: cores never touch ROS, core imports
-nothing of the project outside core, no import cycles, nodes never import each other, and the
-benchmarks, the in-process episode and the offline replay run with rclpy unimportable.
+The dependency rules of DESIGN.md section 2, enforced on the source tree.
 
-Each rule is a function of a source tree, so a test can show it catching a broken tree.
+Cores never touch ROS; core imports nothing of the project outside core; dependencies point
+one way (core <- adapters <- nodes, bags <- runners <- commands, benchmarks); nothing imports
+a command; no module imports another's private name; no import cycles; nodes never import each
+other; the benchmarks, the in-process episode and the offline replay run with rclpy
+unimportable. Each rule is a function of a source tree, so a test can show it catching a
+broken tree.
 """
 
 import ast
@@ -141,6 +144,91 @@ def nodes_importing_nodes(root=REPO):
     return out
 
 
+# The layers, lowest first: a module imports its own layer and the ones below, never above.
+LAYERS = (
+    ('core', ('remove_nav', 'remove_nav.core')),
+    ('adapters', ('remove_nav.conversions', 'remove_nav.params', 'remove_nav.graph',
+                  'remove_nav.fleet')),
+    ('nodes and bags', ('remove_nav.nodes', 'remove_nav.bags', 'remove_sim')),
+    ('runners', ('remove_nav.runners',)),
+    ('commands and benchmarks', ('remove_nav.commands', 'remove_nav.benchmarks')),
+    ('entry point', ('remove_nav.__main__',)),
+)
+COMMANDS = 'remove_nav.commands'
+
+
+def _layer(module):
+    """The index in :data:`LAYERS` of a project module (the longest matching prefix)."""
+    best = None
+    for rank, (_, prefixes) in enumerate(LAYERS):
+        for prefix in prefixes:
+            if module == prefix or module.startswith(prefix + '.'):
+                if best is None or len(prefix) > best[0]:
+                    best = (len(prefix), rank)
+    return None if best is None else best[1]
+
+
+def upward_imports(root=REPO):
+    """Imports of a module of a higher layer than the importer's."""
+    modules = _modules(root)
+    out = []
+    for name, path in modules.items():
+        for imported, line in _imports(path, modules):
+            if imported not in modules:
+                continue
+            mine, theirs = _layer(name), _layer(imported)
+            if mine is not None and theirs is not None and theirs > mine:
+                out.append(f'{path.relative_to(root)}:{line} ({LAYERS[mine][0]}) imports '
+                           f'{imported} ({LAYERS[theirs][0]})')
+    return out
+
+
+def command_imports(root=REPO):
+    """Imports of a command module by anything but the entry point (and cli's own dispatch)."""
+    modules = _modules(root)
+    out = []
+    for name, path in modules.items():
+        if name in ('remove_nav.__main__', f'{COMMANDS}.cli'):
+            continue
+        for imported, line in _imports(path, modules):
+            if imported.startswith(COMMANDS + '.') and imported != name:
+                out.append(f'{path.relative_to(root)}:{line} imports {imported}')
+    return out
+
+
+def _private(name):
+    return name.startswith('_') and not (name.startswith('__') and name.endswith('__'))
+
+
+def private_imports(root=REPO):
+    """Private names (``_name``) of one project module used by another, imported or dotted."""
+    modules = _modules(root)
+    out = []
+    for name, path in modules.items():
+        tree = ast.parse(path.read_text(), filename=str(path))
+        bound = {}                              # local name -> project module it stands for
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module in modules:
+                for alias in node.names:
+                    full = f'{node.module}.{alias.name}'
+                    if full in modules:
+                        bound[alias.asname or alias.name] = full
+                    elif _private(alias.name) and node.module != name:
+                        out.append(f'{path.relative_to(root)}:{node.lineno} imports '
+                                   f'{alias.name} from {node.module}')
+            elif isinstance(node, ast.Import):
+                for alias in node.names:
+                    if alias.name in modules and alias.asname:
+                        bound[alias.asname] = alias.name
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and \
+                    node.value.id in bound and _private(node.attr) and \
+                    bound[node.value.id] != name:
+                out.append(f'{path.relative_to(root)}:{node.lineno} uses '
+                           f'{bound[node.value.id]}.{node.attr}')
+    return out
+
+
 def test_pure_modules_exist():
     names = {p.name for p in _pure_modules()}
     assert {'settings.py', 'loop.py', 'protocol.py', 'monitor.py', 'world.py'} <= names
@@ -162,6 +250,22 @@ def test_nodes_never_import_each_other():
     assert nodes_importing_nodes() == []
 
 
+def test_dependencies_point_one_way():
+    assert upward_imports() == []
+
+
+def test_nothing_imports_a_command():
+    assert command_imports() == []
+
+
+def test_no_module_uses_another_s_private_name():
+    assert private_imports() == []
+
+
+def test_every_module_has_a_layer():
+    assert [m for m in _modules(REPO) if _layer(m) is None] == []
+
+
 def _tree(tmp_path, files):
     for name, text in files.items():
         path = tmp_path / name
@@ -177,17 +281,37 @@ def test_the_rules_catch_what_they_forbid(tmp_path):
     root = _tree(tmp_path, {
         'remove_nav/core/__init__.py': '',
         'remove_nav/core/bad.py': 'import numpy\nfrom sensor_msgs.msg import LaserScan\n'
-                                  'from remove_nav import replay\n',
-        'remove_nav/replay.py': 'def f():\n    from remove_nav.report import plot\n',
-        'remove_nav/report.py': 'from remove_nav.replay import f\n',
+                                  'from remove_nav.runners import replay\n',
+        'remove_nav/runners/__init__.py': '',
+        'remove_nav/runners/replay.py': 'def f():\n    from remove_nav.bags.report import plot\n'
+                                        'from remove_nav.commands import demo\n',
+        'remove_nav/bags/__init__.py': '',
+        'remove_nav/bags/report.py': 'from remove_nav.runners.replay import f\n'
+                                     'from remove_nav.bags import reading\n'
+                                     'print(reading._topics)\n',
+        'remove_nav/bags/reading.py': '_topics = {}\n',
+        'remove_nav/commands/__init__.py': '',
+        'remove_nav/commands/demo.py': 'from remove_nav.nodes.b import _helper\n',
         'remove_nav/nodes/__init__.py': '',
         'remove_nav/nodes/a.py': 'from remove_nav.nodes.b import helper\n',
         'remove_nav/nodes/b.py': 'from remove_nav.nodes import run_node\n',
     })
     assert ros_imports(root) == ['remove_nav/core/bad.py:2 imports sensor_msgs.msg']
-    assert import_cycles(root) == [['remove_nav.replay', 'remove_nav.report']]
-    assert outward_core_imports(root) == ['remove_nav/core/bad.py:3 imports remove_nav.replay']
+    assert import_cycles(root) == [['remove_nav.bags.report', 'remove_nav.runners.replay']]
+    assert outward_core_imports(root) == [
+        'remove_nav/core/bad.py:3 imports remove_nav.runners.replay']
     assert nodes_importing_nodes(root) == ['remove_nav/nodes/a.py:1 imports remove_nav.nodes.b']
+    assert upward_imports(root) == [
+        'remove_nav/bags/report.py:1 (nodes and bags) imports remove_nav.runners.replay '
+        '(runners)',
+        'remove_nav/core/bad.py:3 (core) imports remove_nav.runners.replay (runners)',
+        'remove_nav/runners/replay.py:3 (runners) imports remove_nav.commands.demo '
+        '(commands and benchmarks)']
+    assert command_imports(root) == [
+        'remove_nav/runners/replay.py:3 imports remove_nav.commands.demo']
+    assert private_imports(root) == [
+        'remove_nav/bags/report.py:3 uses remove_nav.bags.reading._topics',
+        'remove_nav/commands/demo.py:1 imports _helper from remove_nav.nodes.b']
 
 
 # Runs in a fresh interpreter where importing rclpy (or any ROS message package) fails.
@@ -204,8 +328,9 @@ class NoRos(importlib.abc.MetaPathFinder):
 sys.meta_path.insert(0, NoRos())
 import remove_nav.benchmarks.table, remove_nav.benchmarks.sim, remove_nav.benchmarks.policy
 import remove_nav.benchmarks.changepoint, remove_nav.benchmarks.costmap
-import remove_nav.benchmarks.language, remove_nav.gridworld, remove_nav.gridworld_episode
-import remove_nav.replay, remove_nav.report, remove_nav.runlog
+import remove_nav.benchmarks.language, remove_nav.runners.gridworld_study
+import remove_nav.runners.gridworld_episode, remove_nav.runners.episode
+import remove_nav.runners.replay, remove_nav.bags.report, remove_nav.bags.runlog
 from remove_nav.benchmarks.table import run_trial, Task
 from remove_sim import HuskyWorld, load_scenario
 record = run_trial(Task('scenario1', 'remove', 4, give_up_s=3.0))
@@ -214,7 +339,7 @@ sys.path.insert(0, 'test')
 from bagutil import write_drive_bag
 bag = sys.argv[1] + '/tree'
 goal = write_drive_bag(bag, scenario='tree', seconds=8.0)
-log, times = remove_nav.replay.replay_bag(bag, goal=goal)
+log, times = remove_nav.runners.replay.replay_bag(bag, goal=goal)
 assert times, 'the replay asked for help before the tree'
 assert not any(m.split('.')[0] == 'rclpy' for m in sys.modules)
 print('ok', len(record['helps']), len(times))

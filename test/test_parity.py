@@ -9,13 +9,13 @@ import json
 
 import pytest
 
-from remove_nav import demo
+from remove_nav.commands import demo
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.language import Translator
 from remove_nav.core.monitor import MonitorConfig
 from remove_nav.core.policy import EnsemblePolicy
-from remove_nav.episode import run_episode
-from remove_nav.replay import replay_bag
+from remove_nav.runners.episode import run_episode
+from remove_nav.runners.replay import replay_bag
 from remove_sim import HuskyWorld, load_scenario
 
 pytestmark = [pytest.mark.slow, pytest.mark.ros]

@@ -7,15 +7,16 @@ import pytest
 import rclpy
 from rclpy.qos import DurabilityPolicy, QoSProfile
 
-from remove_nav.core.bags import read_messages, REMOVE_TOPICS, topic_counts
-from remove_nav.record import BagRecorder, main as record_main
+from remove_nav.bags.reading import read_messages, REMOVE_TOPICS, topic_counts
+from remove_nav.bags.recorder import BagRecorder
+from remove_nav.commands.record import main as record_main
 from rosutil import executor_with, ros_context, spin_until
 
 pytestmark = pytest.mark.ros
 
 
 def test_record_writes_mcap_by_default_as_ros2_bag_does_in_jazzy():
-    from remove_nav import record
+    from remove_nav.commands import record
     assert record.build_parser().parse_args(['--out', 'x']).storage == 'mcap'
     assert record.DEFAULT_STORAGE == 'mcap'
 

@@ -8,10 +8,11 @@ import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from bagutil import odom_msg, T, TYPESTORE, write_drive_bag
-from remove_nav.core.bags import BagError
+from remove_nav.bags.reading import BagError
 from remove_nav.core.policy import EnsemblePolicy
-from remove_nav.replay import main as replay_main, replay_bag, ReplaySettings
-from remove_nav.runlog import EXECUTING_FEEDBACK, WAITING_FOR_HELP
+from remove_nav.commands.replay import main as replay_main
+from remove_nav.runners.replay import replay_bag, ReplaySettings
+from remove_nav.bags.runlog import EXECUTING_FEEDBACK, WAITING_FOR_HELP
 from remove_sim import HuskyWorld, load_scenario
 from remove_sim.expert import GoalSeeker
 from test_report import write_live_bag
@@ -215,7 +216,7 @@ def test_publish_plays_the_inputs_under_the_stack_names(tmp_path):
     from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile
     from sensor_msgs.msg import LaserScan
 
-    from remove_nav.replay import play_bag
+    from remove_nav.bags.player import play_bag
     from rosutil import executor_with, ros_context, spin_until
 
     path = tmp_path / 'foreign'
@@ -238,7 +239,7 @@ def test_publish_plays_the_inputs_under_the_stack_names(tmp_path):
             spin_until(executor, lambda: not player.is_alive(), 20.0)
             spin_until(executor, lambda: len(got['odom']) >= result.get('odom', 1), 2.0)
             player.join(5.0)
-    from remove_nav.core.bags import topic_counts
+    from remove_nav.bags.reading import topic_counts
     counts = topic_counts(path)
     clock = result.pop('/clock')
     assert result == {'scan': counts['/front_laser/scan'][1], 'odom': counts['/odom'][1]}
@@ -256,7 +257,7 @@ def test_a_real_robot_s_bag_drives_a_live_costmap_builder(tmp_path):
     from rclpy.parameter import Parameter
 
     from remove_nav.nodes.costmap_builder import CostmapBuilderNode
-    from remove_nav.replay import play_bag
+    from remove_nav.bags.player import play_bag
     from rosutil import executor_with, ros_context, spin_until
 
     path = tmp_path / 'robot'
@@ -283,8 +284,8 @@ def test_publish_keeps_a_husky_s_namespaced_tf(tmp_path):
     from rosbags.rosbag2 import Writer
 
     from bagutil import odom_msg, scan_msg, TYPESTORE
-    from remove_nav.record import message_class
-    from remove_nav.replay import play_bag
+    from remove_nav.bags.recorder import message_class
+    from remove_nav.bags.player import play_bag
     from remove_sim import HuskyWorld, load_scenario
     from rosutil import ros_context
 

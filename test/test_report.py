@@ -8,10 +8,10 @@ import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from bagutil import _header, odom_msg, T, TYPESTORE
-from remove_nav.core.bags import BagError, REMOVE_TOPICS
+from remove_nav.bags.reading import BagError, REMOVE_TOPICS
 from remove_nav.core.costmap import CostmapConfig, costmap_to_occupancy_values
-from remove_nav.report import format_steps, write_report
-from remove_nav.runlog import (EXECUTING_FEEDBACK, GOAL_REACHED, NAVIGATING, RunLog,
+from remove_nav.bags.report import format_steps, write_report
+from remove_nav.bags.runlog import (EXECUTING_FEEDBACK, GOAL_REACHED, NAVIGATING, RunLog,
                                WAITING_FOR_HELP)
 
 TREE = (7.0, 0.0, 0.5)

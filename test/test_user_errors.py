@@ -19,7 +19,7 @@ def _run(args, timeout=120):
 
 
 def _remove_nav(*argv):
-    return _run([sys.executable, '-m', 'remove_nav.cli', *argv])
+    return _run([sys.executable, '-m', 'remove_nav', *argv])
 
 
 def _one_line(rc, said, err, *words):

@@ -36,7 +36,7 @@ def _sizes(text):
 def run_size(robots: int, seed: int, scenario: str, out: pathlib.Path) -> dict:
     """One fleet run in its own process; its ``fleet.json`` with the wall time."""
     folder = out / f'robots{robots}'
-    cmd = [sys.executable, '-m', 'remove_nav.cli', 'demo', '--robots', str(robots), '--no-llm',
+    cmd = [sys.executable, '-m', 'remove_nav', 'demo', '--robots', str(robots), '--no-llm',
            '--scenario', scenario, '--seed', str(seed), '--out', str(folder)]
     started = time.monotonic()
     done = subprocess.run(cmd, capture_output=True, text=True)

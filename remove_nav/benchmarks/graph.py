@@ -33,7 +33,7 @@ TARGET_REMOVE_CPU = 0.15
 TARGET_LOCKSTEP_RTF = 1.0
 
 
-class _GraphProbe(soak._Probe):
+class _GraphProbe(soak.Probe):
     """
     The soak probe, plus the latency from a scan to the first command that can have used it,
     and the simulator's clock.
@@ -94,7 +94,7 @@ def _measure(procs, seconds, warm_up, label):
         def spin_for(span):
             soak.spin_beside(executor, procs, span, f'during the {label} run')
         spin_for(warm_up)
-        start_cpu = {n: soak._cpu_s(p.pid) for n, p in procs.items()}
+        start_cpu = {n: soak.cpu_seconds(p.pid) for n, p in procs.items()}
         probe.measuring = True
         began = time.monotonic()
         while time.monotonic() - began < seconds:
@@ -103,8 +103,8 @@ def _measure(procs, seconds, warm_up, label):
                   end='', file=sys.stderr, flush=True)
         print(file=sys.stderr)
         wall = time.monotonic() - began
-        cpu = {n: (soak._cpu_s(p.pid) - start_cpu[n]) / wall for n, p in procs.items()}
-        rss = {n: soak._rss_mb(p.pid) for n, p in procs.items()}
+        cpu = {n: (soak.cpu_seconds(p.pid) - start_cpu[n]) / wall for n, p in procs.items()}
+        rss = {n: soak.rss_mb(p.pid) for n, p in procs.items()}
     gaps = probe.gaps_ms()
     lat, map_lat = np.array(probe.latencies), np.array(probe.map_latencies)
     driving = gaps.size + 1 if gaps.size else 0
@@ -127,7 +127,7 @@ def _measure(procs, seconds, warm_up, label):
 
 
 def _scenario(folder):
-    path = soak._scenario(folder)
+    path = soak.scenario_file(folder)
     import yaml
     spec = yaml.safe_load(path.read_text())
     spec['lidar']['rate_hz'] = 10.0           # the Husky's LiDAR
@@ -138,7 +138,7 @@ def _scenario(folder):
 
 def run_processes(folder, seconds, warm_up):
     scenario = _scenario(folder)
-    procs = {name: soak._start(name, [], scenario, folder) for name in soak.NODES}
+    procs = {name: soak.start_node(name, [], scenario, folder) for name in soak.NODES}
     try:
         figures, cpu, rss = _measure(procs, seconds, warm_up, 'processes')
     finally:
@@ -151,7 +151,7 @@ def run_processes(folder, seconds, warm_up):
 def run_one_process(folder, seconds, warm_up):
     scenario = _scenario(folder)
     log = open(folder / 'up.log', 'w')
-    args = [sys.executable, '-m', 'remove_nav.cli', 'up', '--scenario', str(scenario),
+    args = [sys.executable, '-m', 'remove_nav', 'up', '--scenario', str(scenario),
             '--ros-args', '-p', 'translator.llm.enabled:=false', '-p', 'real_time_factor:=1.0']
     procs = {'up': subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT)}
     try:
@@ -163,14 +163,14 @@ def run_one_process(folder, seconds, warm_up):
 
 def run_lockstep_demo(folder):
     out = folder / 'demo'
-    args = [sys.executable, '-m', 'remove_nav.cli', 'demo', '--no-llm', '--out', str(out)]
+    args = [sys.executable, '-m', 'remove_nav', 'demo', '--no-llm', '--out', str(out)]
     started = time.monotonic()
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     peak = 0.0
     while proc.poll() is None:
         try:
-            peak = max(peak, soak._rss_mb(proc.pid))
-            cpu = soak._cpu_s(proc.pid)
+            peak = max(peak, soak.rss_mb(proc.pid))
+            cpu = soak.cpu_seconds(proc.pid)
         except (FileNotFoundError, ProcessLookupError):
             break
         time.sleep(0.2)

@@ -15,7 +15,7 @@ import yaml
 
 from remove_nav.core import husky
 from remove_nav.core.actions import load_action_set
-from remove_nav.translate import view_at
+from remove_nav.runners.scene import view_at
 from remove_sim.scenario import load_scenario
 
 HUSKY = load_action_set('husky')

@@ -35,7 +35,7 @@ LIDAR_HZ = 40.0
 CONTROL_PERIOD_S = 1.0 / CONTROL_HZ
 
 
-def _scenario(folder: pathlib.Path) -> pathlib.Path:
+def scenario_file(folder: pathlib.Path) -> pathlib.Path:
     from remove_nav.core.paths import config_dir
     spec = yaml.safe_load((config_dir() / 'scenarios' / 'train.yaml').read_text())
     spec['lidar']['rate_hz'] = LIDAR_HZ
@@ -46,8 +46,8 @@ def _scenario(folder: pathlib.Path) -> pathlib.Path:
     return path
 
 
-def _start(name, params, scenario, log_dir):
-    from remove_nav.bringup import DEFAULT_PARAMS
+def start_node(name, params, scenario, log_dir):
+    from remove_nav.runners.bringup import DEFAULT_PARAMS
     bin_dir = pathlib.Path(sys.executable).parent
     args = [str(bin_dir / name), '--ros-args', '--params-file', str(DEFAULT_PARAMS)]
     extra = {'husky_sim': [f'scenario:={scenario}', 'real_time_factor:=1.0'],
@@ -60,14 +60,14 @@ def _start(name, params, scenario, log_dir):
     return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ))
 
 
-def _rss_mb(pid) -> float:
+def rss_mb(pid) -> float:
     for line in pathlib.Path(f'/proc/{pid}/status').read_text().splitlines():
         if line.startswith('VmRSS:'):
             return int(line.split()[1]) / 1024.0
     return math.nan
 
 
-def _cpu_s(pid) -> float:
+def cpu_seconds(pid) -> float:
     fields = pathlib.Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
@@ -115,7 +115,7 @@ def stop_processes(procs):
             p.kill()
 
 
-class _Probe:
+class Probe:
     """Listens to the graph; sends a new goal whenever the robot reaches one."""
 
     def __init__(self, context):
@@ -203,15 +203,15 @@ def run(argv=None) -> dict:
     if args.minutes <= 0:
         parser.error('--minutes must be > 0')
     folder = pathlib.Path(tempfile.mkdtemp(prefix='remove_nav_soak_'))
-    scenario = _scenario(folder)
-    procs = {name: _start(name, [], scenario, folder) for name in NODES}
+    scenario = scenario_file(folder)
+    procs = {name: start_node(name, [], scenario, folder) for name in NODES}
     try:
-        with probing(_Probe) as (probe, executor):
+        with probing(Probe) as (probe, executor):
             def spin_for(seconds):
                 spin_beside(executor, procs, seconds, f'logs in {folder}')
             spin_for(args.warm_up)
-            start_rss = {n: _rss_mb(p.pid) for n, p in procs.items()}
-            start_cpu = {n: _cpu_s(p.pid) for n, p in procs.items()}
+            start_rss = {n: rss_mb(p.pid) for n, p in procs.items()}
+            start_cpu = {n: cpu_seconds(p.pid) for n, p in procs.items()}
             began = time.monotonic()
             probe.measuring = True
             measured = args.minutes * 60.0
@@ -223,8 +223,8 @@ def run(argv=None) -> dict:
                       file=sys.stderr, flush=True)
             print(file=sys.stderr)
             wall = time.monotonic() - began
-            end_rss = {n: _rss_mb(p.pid) for n, p in procs.items()}
-            cpu = {n: (_cpu_s(p.pid) - start_cpu[n]) / wall for n, p in procs.items()}
+            end_rss = {n: rss_mb(p.pid) for n, p in procs.items()}
+            cpu = {n: (cpu_seconds(p.pid) - start_cpu[n]) / wall for n, p in procs.items()}
     finally:
         stop_processes(procs)
     gaps = probe.gaps_ms()

@@ -143,7 +143,7 @@ def run_trial(task: Task) -> dict:
     if task.ros:
         return run_ros_trial(task)
     from remove_sim import HuskyWorld, load_scenario
-    from remove_nav.episode import run_dwa_episode, run_episode
+    from remove_nav.runners.episode import run_dwa_episode, run_episode
 
     with HuskyWorld(load_scenario(task.scenario), seed=task.seed) as world:
         if task.method == 'dwa':
@@ -176,13 +176,13 @@ def run_ros_trial(task: Task, wall_limit_s: float = 600.0) -> dict:
     """
     The same trial through the real ROS graph: the simulator node and either the RE-MOVE
     nodes (with the scripted operator node for ``remove``) or ``dwa_baseline``, over DDS in
-    one process, in sim time and deterministic lockstep (:class:`~remove_nav.bringup.Lockstep`).
+    one process, in sim time and deterministic lockstep (:class:`~remove_nav.runners.bringup.Lockstep`).
     """
     import rclpy
     from rclpy.context import Context
 
-    from remove_nav.bringup import build_nodes, DEFAULT_PARAMS, in_lockstep, ros_args
-    from remove_nav.demo import _observer
+    from remove_nav.runners.bringup import build_nodes, DEFAULT_PARAMS, in_lockstep, ros_args
+    from remove_nav.runners.observer import follow_run
 
     context = Context()
     rclpy.init(args=ros_args(DEFAULT_PARAMS), context=context)
@@ -191,7 +191,7 @@ def run_ros_trial(task: Task, wall_limit_s: float = 600.0) -> dict:
                             operator='scripted' if task.method == 'remove' else 'none',
                             driven=True, llm=False,
                             planner='dwa' if task.method == 'dwa' else 'remove')
-        observer = _observer(context)
+        observer = follow_run(context)
         sim = nodes[0]
         poses, anchor, stuck = [], None, False
         started = time.monotonic()

@@ -69,8 +69,8 @@ from scipy.special import gammaln, ndtri
 
 from remove_nav.core.settings import ConfigError, Settings, setting
 
-_MAD_TO_SIGMA = 1.4826
-_TINY_LEVEL = 1e-12
+MAD_TO_SIGMA = 1.4826
+TINY_LEVEL = 1e-12
 
 
 @dataclasses.dataclass(frozen=True)
@@ -209,7 +209,7 @@ class ChangepointResult:
     warming_up: bool = False
 
 
-def _configured(config, overrides) -> ChangepointConfig:
+def configured(config, overrides) -> ChangepointConfig:
     config = ChangepointConfig() if config is None else config
     if not isinstance(config, ChangepointConfig):
         raise ConfigError(f'expected a ChangepointConfig, got {config!r}')
@@ -234,11 +234,11 @@ def scale_aware_prior(samples, config: ChangepointConfig) -> Tuple[float, Normal
     level = float(np.median(x))
     if level <= 0.0:
         level = float(np.mean(x))
-    eps = max(config.eps_fraction * max(level, _TINY_LEVEL), config.eps_min)
+    eps = max(config.eps_fraction * max(level, TINY_LEVEL), config.eps_min)
     y = np.log(x + eps)
     scale = 0.0
     if y.size >= 2:
-        scale = _MAD_TO_SIGMA * float(np.median(np.abs(np.diff(y)))) / math.sqrt(2.0)
+        scale = MAD_TO_SIGMA * float(np.median(np.abs(np.diff(y)))) / math.sqrt(2.0)
     scale = max(scale, config.scale_floor, 1e-6)
     prior = NormalGammaPrior(mu=float(np.median(y)), kappa=config.prior_kappa,
                              alpha=config.prior_alpha, beta=config.prior_alpha * scale * scale)
@@ -291,7 +291,7 @@ class OnlineChangepointDetector:
     """
 
     def __init__(self, config: Optional[ChangepointConfig] = None, **overrides):
-        self.config = _configured(config, overrides)
+        self.config = configured(config, overrides)
         cfg = self.config
         cap = cfg.cap
         self._log_h = math.log(cfg.hazard)

@@ -14,8 +14,8 @@ from typing import Optional, Sequence
 import numpy as np
 from scipy.special import gammainccinv
 
-from remove_nav.core.changepoint import (_configured, _MAD_TO_SIGMA, _TINY_LEVEL,
-                                         ChangepointConfig, OnlineChangepointDetector)
+from remove_nav.core.changepoint import (ChangepointConfig, configured, MAD_TO_SIGMA,
+                                         OnlineChangepointDetector, TINY_LEVEL)
 from remove_nav.core.settings import ConfigError
 
 
@@ -31,17 +31,17 @@ def baseline_from(signals: Sequence, config: Optional[ChangepointConfig] = None,
     :return: ``config`` with the two settings filled in.
     :raises ConfigError: when there are fewer than ``warmup`` samples in all.
     """
-    base = _configured(config, overrides)
+    base = configured(config, overrides)
     runs = [np.maximum(np.asarray(s, dtype=np.float64).ravel(), 0.0) for s in signals]
     runs = [r[np.isfinite(r)] for r in runs]
     allx = np.concatenate(runs) if runs else np.zeros(0)
     if allx.size < base.warmup:
         raise ConfigError(f'baseline_from needs at least {base.warmup} samples, got '
                           f'{allx.size}')
-    level = max(float(np.median(allx)), _TINY_LEVEL)
+    level = max(float(np.median(allx)), TINY_LEVEL)
     eps = max(base.eps_fraction * level, base.eps_min)
     diffs = np.concatenate([np.diff(np.log(r + eps)) for r in runs if r.size >= 2])
-    scale = _MAD_TO_SIGMA * float(np.median(np.abs(diffs))) / math.sqrt(2.0)
+    scale = MAD_TO_SIGMA * float(np.median(np.abs(diffs))) / math.sqrt(2.0)
     return dataclasses.replace(base, baseline=level, baseline_scale=max(scale, 0.0))
 
 
@@ -75,7 +75,7 @@ def calibrate(signals: Sequence, target_rate: float = 1e-5, confidence: float = 
         are too short to show the target, or no threshold meets it (the message gives the rate;
         raise ``factor`` or ``debounce``).
     """
-    base = _configured(config, overrides)
+    base = configured(config, overrides)
     for name, value in (('target_rate', target_rate), ('confidence', confidence)):
         if not 0.0 < value < 1.0:
             raise ConfigError(f'{name} must be in (0, 1), got {value!r}')

@@ -15,7 +15,7 @@ from typing import List, Optional
 import numpy as np
 from scipy.special import gammaln
 
-from remove_nav.core.changepoint import (_configured, ChangepointConfig, NormalGammaPrior,
+from remove_nav.core.changepoint import (ChangepointConfig, configured, NormalGammaPrior,
                                          scale_aware_prior)
 
 
@@ -70,7 +70,7 @@ def _logsumexp(a: np.ndarray) -> float:
 
 
 def _offline_inputs(signal, config, overrides, prior, eps):
-    cfg = _configured(config, overrides)
+    cfg = configured(config, overrides)
     x = np.asarray(signal, dtype=np.float64)
     if x.ndim != 1:
         raise ValueError(f'signal must be one-dimensional, got shape {x.shape}')

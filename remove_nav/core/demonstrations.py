@@ -5,7 +5,7 @@ continuous velocity commands to the discrete action set.
 Each record pairs the observation at step t (the cost map and the goal distance) with the
 action taken from step t to t+1, chosen after that observation. They come from the scripted
 expert in the simulator (``remove_sim.demonstrations``) or from a bag of a person driving
-(``remove_nav.core.bags``).
+(``remove_nav.bags.reading``).
 
 File format (``.npz``, DESIGN.md section 4)::
 

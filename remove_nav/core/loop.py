@@ -14,7 +14,7 @@ Modes (:class:`~remove_nav.core.protocol.Mode`)::
 The loop never reads a clock or a topic: each call gets the time, and :meth:`RemoveLoop.step`
 gets what the robot knows (pose and its stamp, the obstacle layer and its stamp). What a robot
 *is* (its policy, its executor, its limits) comes from an embodiment:
-:class:`HuskyEmbodiment` here, the grid world's in :mod:`remove_nav.gridworld_episode`.
+:class:`HuskyEmbodiment` here, the grid world's in :mod:`remove_nav.runners.gridworld_episode`.
 
 Order within a tick, the same for every runner: goal reached, stale input, no progress, the
 policy's decision, the emergency stop. A help request of the monitor is an event

@@ -46,7 +46,7 @@ def main(argv=None) -> int:
     try:
         action_set = load_action_set(args.actions)
         if args.bag:
-            from remove_nav.core.bags import BagError, demonstrations_from_bag
+            from remove_nav.bags.reading import BagError, demonstrations_from_bag
             try:
                 demos = demonstrations_from_bag(
                     args.bag, action_set, CostmapConfig(), scan_topic=args.scan_topic,

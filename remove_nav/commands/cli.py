@@ -51,31 +51,31 @@ def _bench(args, rest):
 # command -> (module whose main(argv) runs it, one line of help). Each module parses its own
 # options, so `remove-nav <command> --help` shows them.
 COMMANDS = {
-    'demo': ('remove_nav.demo',
+    'demo': ('remove_nav.commands.demo',
              'run the simulated Husky and the whole RE-MOVE graph through a scenario'),
-    'up': ('remove_nav.bringup', 'run every node in one process (the stand-in for ros2 launch)'),
+    'up': ('remove_nav.commands.up', 'run every node in one process (the stand-in for ros2 launch)'),
     'operator': ('remove_nav.nodes.operator_console',
                  'the operator console: see help requests, type instructions'),
-    'translate': ('remove_nav.translate',
+    'translate': ('remove_nav.commands.translate',
                   'translate an operator instruction into steps of an action set (JSON)'),
-    'collect': ('remove_nav.collect', 'record expert demonstrations in the simulator, or from '
+    'collect': ('remove_nav.commands.collect', 'record expert demonstrations in the simulator, or from '
                                       'a rosbag2 of a person driving'),
-    'train': ('remove_nav.train',
+    'train': ('remove_nav.commands.train',
               'train the ensemble policy on demonstrations and calibrate its uncertainty'),
-    'calibrate': ('remove_nav.calibrate',
+    'calibrate': ('remove_nav.commands.calibrate',
                   "calibrate the uncertainty monitor on a policy's obstacle-free driving"),
-    'record': ('remove_nav.record',
+    'record': ('remove_nav.commands.record',
                'record topics of a running ROS 2 graph into a rosbag2 (no ros2 CLI needed)'),
-    'replay': ('remove_nav.replay', 'run the stack offline over a rosbag2: when and why would '
+    'replay': ('remove_nav.commands.replay', 'run the stack offline over a rosbag2: when and why would '
                                     'it have asked for help? (--publish plays it live)'),
-    'gridworld': ('remove_nav.gridworld', "the paper's grid-world study of observation spaces"),
+    'gridworld': ('remove_nav.commands.gridworld', "the paper's grid-world study of observation spaces"),
 }
 
 
 # A user's mistake, whichever command meets it: (module, exception class). Looked up when an
 # exception arrives, so no command pays for importing what it does not use.
 USER_ERRORS = (('remove_nav.core.settings', 'ConfigError'),       # bad YAML, settings, names
-               ('remove_nav.core.bags', 'BagError'),              # missing or corrupt bags
+               ('remove_nav.bags.reading', 'BagError'),              # missing or corrupt bags
                ('remove_nav.core.policy', 'PolicyFileError'),     # a policy file that is not
                ('remove_nav.core.executor', 'StepError'))
 

@@ -1,12 +1,12 @@
 """
-``remove-nav record``: write a rosbag2 of chosen topics, for users without the ROS 2 CLI tools.
+Recording chosen topics into a rosbag2, for users without the ROS 2 CLI tools.
 
-:class:`BagRecorder` subscribes to each topic through rclpy with ``raw=True`` (the serialized
-bytes, never deserialized) and writes them with ``rosbags`` (rosbag2 format version 8, mcap
-as Jazzy's ``ros2 bag record`` by default, or sqlite3), with the message definitions of the ROS
-2 Jazzy standard types, each topic's offered QoS and the receive time on the wall clock, as
-``ros2 bag record`` does. Any node can carry one: the demo attaches it to
-its own node inside the bringup process.
+``remove-nav record`` and the demo record through it. :class:`BagRecorder` subscribes to each
+topic through rclpy with ``raw=True`` (the serialized bytes, never deserialized) and writes
+them with ``rosbags`` (rosbag2 format version 8, mcap as Jazzy's ``ros2 bag record`` by
+default, or sqlite3), with the message definitions of the ROS 2 Jazzy standard types, each
+topic's offered QoS and the receive time on the wall clock, as ``ros2 bag record`` does. Any
+node can carry one: the demo attaches it to its own node inside the bringup process.
 
 Quality of service adapts to the publishers, like rosbag2: reliable when every publisher is,
 else best effort; transient local (latched) when every publisher is. A topic with no publisher
@@ -14,16 +14,14 @@ yet is subscribed when one appears (checked every 0.2 s of wall time), except th
 topics, which are subscribed at once with the stack's QoS so the first messages are not lost.
 """
 
-import argparse
 import importlib
 import pathlib
 import queue
-import sys
 import threading
 import time
 from typing import Dict, Mapping, Optional
 
-from remove_nav.core.bags import REMOVE_TOPICS
+from remove_nav.bags.reading import REMOVE_TOPICS
 from remove_nav.core.protocol import Topic
 
 STORAGES = ('mcap', 'sqlite3')
@@ -57,7 +55,7 @@ class BagRecorder:
         record -o``).
     :param topics: ``{topic: type}`` with types as ``pkg/msg/Name``; a type of None is learnt
         from the graph once the topic appears. None records the stack's topics
-        (:data:`~remove_nav.core.bags.REMOVE_TOPICS`). Relative names resolve in the node's
+        (:data:`~remove_nav.bags.reading.REMOVE_TOPICS`). Relative names resolve in the node's
         namespace; the bag holds the full names.
     :param storage: ``'sqlite3'`` or ``'mcap'``.
     :param qos: ``{topic: QoSProfile}`` forcing the subscription QoS of some topics.
@@ -287,77 +285,3 @@ def bag_qos(profile):
                duration(profile.lifespan), enum(QosLiveliness, profile.liveliness),
                duration(profile.liveliness_lease_duration),
                bool(profile.avoid_ros_namespace_conventions))
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog='remove-nav record',
-        description='Record topics of a running ROS 2 graph into a rosbag2 (no ros2 CLI '
-                    'needed). Stop with Ctrl-C or --duration.')
-    parser.add_argument('--out', required=True, metavar='DIR',
-                        help='the bag folder to create (must not exist)')
-    parser.add_argument('--topics', nargs='+', metavar='TOPIC',
-                        help='topics to record, NAME or NAME:TYPE (pkg/msg/Name); default: '
-                             'every topic of the RE-MOVE stack: ' + ' '.join(REMOVE_TOPICS))
-    parser.add_argument('--storage', choices=STORAGES, default=DEFAULT_STORAGE,
-                        help=f'storage format (default {DEFAULT_STORAGE}, as ros2 bag record '
-                             'in Jazzy)')
-    parser.add_argument('--duration', type=float, metavar='S',
-                        help='stop after S seconds of wall time')
-    return parser
-
-
-def _topics_from(args) -> Optional[Dict[str, Optional[str]]]:
-    if not args.topics:
-        return None
-    topics = {}
-    for item in args.topics:
-        name, _, msgtype = item.partition(':')
-        topics[name] = msgtype or REMOVE_TOPICS.get(name) or REMOVE_TOPICS.get('/' + name)
-    return topics
-
-
-def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
-    if args.duration is not None and args.duration <= 0:
-        print('remove-nav record: --duration must be > 0', file=sys.stderr)
-        return 2
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-
-    rclpy.init()
-    node = rclpy.create_node('remove_nav_recorder')
-    recorder = None
-    try:
-        try:
-            recorder = BagRecorder(node, args.out, _topics_from(args), args.storage)
-        except (FileExistsError, ValueError) as exc:
-            print(f'remove-nav record: {exc}', file=sys.stderr)
-            return 2
-        print(f'recording {len(recorder.counts)} topic(s) into {recorder.path} '
-              f'({args.storage}); Ctrl-C stops')
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        deadline = None if args.duration is None else time.monotonic() + args.duration
-        next_line = time.monotonic() + 5.0
-        try:
-            while rclpy.ok() and (deadline is None or time.monotonic() < deadline):
-                executor.spin_once(timeout_sec=0.1)
-                if time.monotonic() >= next_line:
-                    next_line += 5.0
-                    print(f'  {sum(recorder.counts.values())} messages so far')
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        counts = recorder.close()
-        print(f'wrote {sum(counts.values())} messages to {recorder.path}:')
-        print(recorder.summary())
-        return 0
-    finally:
-        if recorder is not None:
-            recorder.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
-
-
-if __name__ == '__main__':
-    sys.exit(main())

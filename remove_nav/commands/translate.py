@@ -11,37 +11,12 @@ Exit code 0 for ``ok`` and ``confirm`` (an LLM plan that would wait for the oper
 """
 
 import argparse
-import dataclasses
 import math
 import sys
 
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.settings import ConfigError
-
-
-def view_at(scene: str, seed: int, pose):
-    """
-    The robot's view at ``pose`` = ``(x [m], y [m], yaw [rad])`` in the seeded scenario world:
-    one simulated LiDAR scan there, through the cost map builder and the published map's
-    0..100 scaling, as the language node receives it.
-
-    :raises ConfigError: for an unknown scenario or a bad file.
-    """
-    from remove_nav.core.costmap import CostmapBuilder
-    from remove_nav.core.language.grounding import View
-    from remove_nav.core.transport import obstacle_layer_as_sent, scan_as_sent
-    from remove_sim.scenario import load_scenario, Pose2D
-    from remove_sim.world import HuskyWorld
-
-    scenario = load_scenario(scene).sample(seed)
-    scenario = dataclasses.replace(scenario, start=Pose2D(*(float(v) for v in pose)))
-    with HuskyWorld(scenario, seed=seed) as world:
-        scan = world.scan()
-        builder = CostmapBuilder()
-        grid = builder.update(**scan_as_sent(scan.ranges, scan.angle_min, scan.angle_increment,
-                                             scan.range_min, scan.range_max),
-                              robot_pose=world.pose(), goal=world.goal)
-    return View(obstacle_layer_as_sent(grid, builder.config), builder.config)
+from remove_nav.runners.scene import view_at
 
 
 def main(argv=None) -> int:

@@ -27,6 +27,10 @@ class BagError(ValueError):
     """A bag that cannot be used, naming the file and what is missing or broken."""
 
 
+REPLAY_TOPICS = {'scan': 'scan', 'odom': 'odom', 'goal': 'goal_pose', 'state': 'remove/state',
+                 'clock': '/clock'}
+"""The input topics of a replay or a playback by role; both take overrides."""
+
 # The topics of a live RE-MOVE run (DESIGN.md section 3), as relative names, with their types.
 REMOVE_TOPICS = {
     Topic.SCAN: 'sensor_msgs/msg/LaserScan',

@@ -5,8 +5,8 @@ reading it from a rosbag2 (:func:`read_recording`, :meth:`RunLog.from_bag`).
 Times: a bag's messages are ordered by its receive stamps. A bag with ``/clock`` is told in
 sim time (a message's own stamp where it carries one, else the sim time at its receipt);
 without ``/clock``, in seconds of receive time since the first message
-(:class:`~remove_nav.core.bags.RunClock`). Needs numpy, never rclpy; the pictures and words
-are :mod:`remove_nav.report`'s.
+(:class:`~remove_nav.bags.reading.RunClock`). Needs numpy, never rclpy; the pictures and words
+are :mod:`remove_nav.bags.report`'s.
 """
 
 import dataclasses
@@ -15,7 +15,7 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from remove_nav.core.bags import (BagError, describe_topics, header_seconds, odometry_pose,
+from remove_nav.bags.reading import (BagError, describe_topics, header_seconds, odometry_pose,
                                   read_messages, resolve_topics, run_clock, topic_counts)
 from remove_nav.core import protocol
 from remove_nav.core.protocol import Mode, Topic
@@ -285,9 +285,9 @@ class Recording:
 
     ``t`` is the run's clock: with ``/clock``, the message's own sim-time stamp when it has
     one, else the sim time at its receipt; without, receive time since the first message.
-    Scans are dicts of :func:`~remove_nav.core.bags.scan_arrays` plus their header ``stamp``;
+    Scans are dicts of :func:`~remove_nav.bags.reading.scan_arrays` plus their header ``stamp``;
     :attr:`costmap_receipts` maps a cost map's header stamp to its first receipt. Built by
-    :func:`read_recording`; :mod:`remove_nav.replay` reuses it.
+    :func:`read_recording`; :mod:`remove_nav.runners.replay` reuses it.
     """
 
     source: str
@@ -443,7 +443,7 @@ def read_recording(path, topics: Optional[Dict[str, str]] = None,
         map's LiDAR returns.
     :raises BagError: when the bag cannot be read.
     """
-    from remove_nav.core.bags import scan_arrays
+    from remove_nav.bags.reading import scan_arrays
 
     counts = topic_counts(path)
     wanted = {**LOG_TOPICS, **(topics or {})}

@@ -39,7 +39,7 @@ def main(argv=None) -> int:
     from remove_nav.core.policy import EnsemblePolicy
     from remove_nav.core.settings import ConfigError
     from remove_sim import HuskyWorld, load_scenario
-    from remove_nav.episode import drive_policy
+    from remove_nav.runners.episode import drive_policy
     policy = EnsemblePolicy.load(args.model) if args.model else EnsemblePolicy.load_default()
     spec = load_scenario('train')
     episodes = []

@@ -39,7 +39,7 @@ def calibrate(policy, costmap: CostmapConfig, seeds=(0, 1), free_episodes=10):
 def evaluate(policy, episodes: int) -> dict:
     """The policy alone in seeded obstacle-free worlds, random goals up to 20 m away."""
     from tqdm import tqdm
-    from remove_nav.episode import drive_policy
+    from remove_nav.runners.episode import drive_policy
     from remove_sim import HuskyWorld, load_scenario
     spec = load_scenario('train')
     results = []

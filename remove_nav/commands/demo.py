@@ -3,7 +3,7 @@
 
 The simulator and the full ROS graph (cost map, policy, monitor, language feedback, and the
 scripted operator speaking in words) run in one process in sim time, in deterministic lockstep
-(:class:`~remove_nav.bringup.Lockstep`) and as fast as the machine allows. Progress is shown
+(:class:`~remove_nav.runners.bringup.Lockstep`) and as fast as the machine allows. Progress is shown
 while it runs (sim time, mode, distance to goal, help requests); a summary ends it; the run
 folder holds a rosbag2 of every topic, ``report.md`` and the plots.
 """
@@ -19,61 +19,6 @@ import time
 EXIT_OK, EXIT_FAILED = 0, 1
 
 
-def _observer(context, namespace=None):
-    """A node that follows the run: status, mode, help requests, instructions, steps."""
-    from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, QoSProfile
-    from std_msgs.msg import String
-
-    from remove_nav.core.protocol import decode_or_none, Mode, SIM_STATUS_SCHEMA, Topic
-
-    class Observer(Node):
-        def __init__(self):
-            super().__init__('demo_observer', context=context,
-                             **({'namespace': namespace} if namespace else {}))
-            self.status, self.mode = None, Mode.IDLE
-            self.helps, self.instructions, self.feedback = [], [], []
-            self.sequences = []
-            latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            self.create_subscription(String, Topic.SIM_STATUS, self._status, 10)
-            self.create_subscription(String, Topic.STATE, self._state, latched)
-            self.create_subscription(String, Topic.HELP_REQUEST, self._help, 10)
-            self.create_subscription(String, Topic.INSTRUCTION,
-                                     lambda m: self.instructions.append(m.data), 10)
-            self.create_subscription(String, Topic.FEEDBACK, self._feedback, 10)
-            self.create_subscription(String, Topic.ACTION_SEQUENCE, self._sequence, 10)
-
-        # Anything on the domain may publish here: only what decodes is kept.
-        def _sequence(self, msg):
-            payload = decode_or_none(msg.data)
-            if payload is not None:
-                self.sequences.append(payload)
-
-        def _status(self, msg):
-            self.status = decode_or_none(msg.data, SIM_STATUS_SCHEMA) or self.status
-
-        def _state(self, msg):
-            self.mode = (decode_or_none(msg.data) or {}).get('mode', self.mode)
-
-        def _help(self, msg):
-            payload = decode_or_none(msg.data)
-            if payload is not None and not payload.get('republished'):
-                self.helps.append(payload)
-
-        def _feedback(self, msg):
-            payload = decode_or_none(msg.data)
-            if payload is not None and payload.get('status') in ('accepted', 'rejected',
-                                                                 'confirm'):
-                self.feedback.append(payload)
-
-        @property
-        def finished(self):
-            s = self.status
-            return s is not None and (s['goal_reached'] or s['collided'] or s['timed_out'])
-
-    return Observer()
-
-
 def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
         llm=True, quiet=False, wall_limit_s=900.0) -> dict:
     """
@@ -81,10 +26,11 @@ def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
     """
     import rclpy
     from rclpy.context import Context
-    from remove_nav.bringup import build_nodes, DEFAULT_PARAMS, in_lockstep, ros_args
-    from remove_nav.core.bags import REMOVE_TOPICS
+    from remove_nav.runners.bringup import build_nodes, DEFAULT_PARAMS, in_lockstep, ros_args
+    from remove_nav.runners.observer import follow_run
+    from remove_nav.bags.reading import REMOVE_TOPICS
     from remove_nav.core.protocol import Mode
-    from remove_nav.record import BagRecorder
+    from remove_nav.bags.recorder import BagRecorder
     from remove_sim import load_scenario
 
     spec = load_scenario(scenario)
@@ -98,7 +44,7 @@ def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
                             operator='scripted' if operator == 'scripted' else 'none',
                             driven=True, gui=gui, llm=llm)
         sim = nodes[0]
-        observer = _observer(context)
+        observer = follow_run(context)
         nodes.append(observer)
         if operator == 'tty':
             from remove_nav.nodes.operator_console import OperatorConsoleNode, read_lines
@@ -141,8 +87,8 @@ def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
             }
     finally:
         rclpy.try_shutdown(context=context)
-    from remove_nav.report import write_report
-    from remove_nav.runlog import RunLog
+    from remove_nav.bags.report import write_report
+    from remove_nav.bags.runlog import RunLog
     log = RunLog.from_bag(out / 'bag')
     paths = write_report(log, out, scenario=load_scenario(scenario).sample(seed))
     summary['report'] = str(paths.get('report', out / 'report.md'))
@@ -188,9 +134,10 @@ def run_fleet(robots: int, scenario='scenario2', seed=0, out=None, llm=True, qui
     import rclpy
     from rclpy.context import Context
     from rclpy.parameter import Parameter
-    from remove_nav.bringup import build_nodes, DEFAULT_PARAMS, in_lockstep, ros_args
-    from remove_nav.core.bags import REMOVE_TOPICS
-    from remove_nav.record import BagRecorder
+    from remove_nav.runners.bringup import build_nodes, DEFAULT_PARAMS, in_lockstep, ros_args
+    from remove_nav.runners.observer import follow_run
+    from remove_nav.bags.reading import REMOVE_TOPICS
+    from remove_nav.bags.recorder import BagRecorder
     from remove_sim import load_scenario
     from remove_sim.sim_node import FleetOperatorNode
 
@@ -208,7 +155,7 @@ def run_fleet(robots: int, scenario='scenario2', seed=0, out=None, llm=True, qui
             stack = build_nodes(context=context, scenario=scenario, seed=seeds[name],
                                 operator='none', driven=True, llm=llm, namespace=name)
             sims[name] = stack[0]
-            observers[name] = _observer(context, name)
+            observers[name] = follow_run(context, name)
             recorder_node = rclpy.create_node('demo_recorder', namespace=name, context=context)
             (out / name).mkdir(exist_ok=True)
             recorders[name] = BagRecorder(recorder_node, out / name / 'bag', REMOVE_TOPICS,
@@ -252,8 +199,8 @@ def run_fleet(robots: int, scenario='scenario2', seed=0, out=None, llm=True, qui
                     'instructions': [w for ns, w in operator.said if ns == f'/{name}']}
     finally:
         rclpy.try_shutdown(context=context)
-    from remove_nav.report import write_report
-    from remove_nav.runlog import RunLog
+    from remove_nav.bags.report import write_report
+    from remove_nav.bags.runlog import RunLog
     for name in names:
         log = RunLog.from_bag(out / name / 'bag')
         write_report(log, out / name, scenario=spec.sample(seeds[name]))

@@ -2,7 +2,7 @@
 The run report: what a RE-MOVE run (live, or replayed from a bag) did, in words and pictures.
 
 :class:`RunLog` gathers the time series and events of a run from a rosbag2 of its topics
-(:meth:`RunLog.from_bag`; :mod:`remove_nav.replay` builds one by running the stack offline);
+(:meth:`RunLog.from_bag`; :mod:`remove_nav.runners.replay` builds one by running the stack offline);
 :func:`write_report` turns it into ``report.md`` with plots:
 
 - ``map.png``: the path coloured by who was driving (the policy, nobody while waiting for
@@ -12,7 +12,7 @@ The run report: what a RE-MOVE run (live, or replayed from a bag) did, in words 
   probability, the help requests and the waiting / executing spans;
 - ``costmap_<n>.png``: the robot-centric cost map the policy saw when it asked for help.
 
-The run's data model and reading a bag are :mod:`remove_nav.runlog`'s. Needs numpy and
+The run's data model and reading a bag are :mod:`remove_nav.bags.runlog`'s. Needs numpy and
 matplotlib, never rclpy.
 """
 
@@ -25,7 +25,7 @@ import numpy as np
 
 from remove_nav.core import husky
 from remove_nav.core.monitor import CALIBRATED
-from remove_nav.runlog import (CostmapSnapshot, EXECUTING_FEEDBACK, finite_number, GOAL_REACHED,
+from remove_nav.bags.runlog import (CostmapSnapshot, EXECUTING_FEEDBACK, finite_number, GOAL_REACHED,
                                HelpRequest, IDLE, NAVIGATING, RunLog, UNKNOWN,
                                WAITING_FOR_HELP)
 

@@ -1,7 +1,7 @@
 """
-``remove-nav replay BAG``: when, and why, would RE-MOVE have asked for help on a recorded drive?
+The offline replay: when, and why, would RE-MOVE have asked for help on a recorded drive?
 
-Offline (the default, no ROS needed): the bag's scans and odometry go through the same steps
+No ROS needed (``remove-nav replay BAG``): the bag's scans and odometry go through the same steps
 as the live stack, on 20 Hz control ticks of the bag's time. At each tick the latest scan
 becomes the obstacle layer (``CostmapBuilder.update`` at the odometry pose of that scan, then
 through the 0..100 OccupancyGrid scaling the policy node receives), the cost map is composed
@@ -17,34 +17,28 @@ on after help, like the live monitor, and a scan's obstacle layer becomes usable
 recorded run's cost map of it arrived (the live pipeline's latency), so the replay reproduces
 the live requests. Without ``remove/state`` every request is followed by a reset with
 hold-off, as if help had come at once. The result is the run report of
-:mod:`remove_nav.report`.
+:mod:`remove_nav.bags.report`.
 
 Clock: messages are ordered by the bag's receive stamps; ticks run in sim time when the bag
 holds ``/clock`` (the sim time at each message's receipt), else in receive time
-(:class:`~remove_nav.core.bags.RunClock`). Header stamps are not compared with anything, so
+(:class:`~remove_nav.bags.reading.RunClock`). Header stamps are not compared with anything, so
 sim-time stamps in a wall-clock bag do no harm.
 
 The goal: ``--goal X Y`` (odom frame), else the bag's goal topic, else the last odometry pose
 of the bag (where the robot drove to).
-
-``--publish`` instead plays the bag's inputs (scan, odometry, goal, ``/clock``, tf) on live
-topics at their recorded pace (``--rate`` faster), serialized bytes as recorded, to drive
-running nodes.
 """
 
-import argparse
 import dataclasses
 import math
 import pathlib
 import sys
-import time
 from typing import Callable, Dict, List, Optional, Tuple, Union
 
 import numpy as np
 import yaml
 
-from remove_nav.core.bags import (BagError, latest_before, missing_topic_error, read_raw,
-                                  undecodable_topics)
+from remove_nav.bags.reading import (latest_before, missing_topic_error, REPLAY_TOPICS,
+                                     undecodable_topics)
 from remove_nav.core.costmap import (CostmapBuilder, costmap_to_occupancy_values, map_origin,
                                      ScanError)
 from remove_nav.core.executor import StepError
@@ -54,13 +48,8 @@ from remove_nav.core.paths import config_dir
 from remove_nav.core.protocol import through_indices
 from remove_nav.core.settings import ConfigError
 from remove_nav.core.transport import obstacle_layer_as_sent
-from remove_nav.runlog import (CostmapSnapshot, fill_poses, finish_path, HelpRequest,
+from remove_nav.bags.runlog import (CostmapSnapshot, fill_poses, finish_path, HelpRequest,
                                LOG_TOPICS, read_recording, Recording, RunLog)
-
-REPLAY_TOPICS = {'scan': 'scan', 'odom': 'odom', 'goal': 'goal_pose', 'state': 'remove/state',
-                 'clock': '/clock'}
-"""The input topics of a replay by role; :func:`replay_bag` takes overrides."""
-
 
 @dataclasses.dataclass(frozen=True)
 class ReplaySettings:
@@ -162,7 +151,7 @@ def replay_bag(path, goal=None, topics: Optional[Dict[str, str]] = None, policy=
         last odometry pose.
     :param topics: ``{role: topic}`` overriding :data:`REPLAY_TOPICS` (``scan``, ``odom``,
         ``goal``, ``state``, ``clock``) and the recorded-run topics of
-        :data:`~remove_nav.report.LOG_TOPICS`.
+        :data:`~remove_nav.bags.report.LOG_TOPICS`.
     :param policy: an :class:`~remove_nav.core.policy.EnsemblePolicy`; None loads the shipped
         one.
     :param progress: True for a progress bar on stderr, or ``callback(fraction, t, requests)``.
@@ -186,7 +175,7 @@ def replay_bag(path, goal=None, topics: Optional[Dict[str, str]] = None, policy=
 
 class _Replay:
     """
-    One offline pass over a :class:`~remove_nav.runlog.Recording`: the bag's inputs drive
+    One offline pass over a :class:`~remove_nav.bags.runlog.Recording`: the bag's inputs drive
     the same loop and monitor as live, on the policy's control ticks.
     """
 
@@ -398,233 +387,3 @@ class _Replay:
             log.notes.append('not read, their types have no definition in the bag and are not '
                              'standard messages: ' + ', '.join(
                                  f'{t} ({m})' for t, m in sorted(unread.items())))
-
-
-# --- publishing ---------------------------------------------------------------------------
-
-def play_bag(path, rate: float = 1.0, topics: Optional[Dict[str, str]] = None,
-             all_topics: bool = False, goal=None, context=None, wait_s: float = 1.0,
-             log: Callable[[str], None] = print, clock_hz: float = 40.0) -> Dict[str, int]:
-    """
-    Publish a bag's messages on live topics at their recorded pace, serialized as recorded.
-
-    The input roles (scan, odometry, goal; see :data:`REPLAY_TOPICS`) are published under the
-    stack's names (``scan``, ``odom``, ``goal_pose``) whatever they were called in the bag;
-    ``/clock``, ``tf`` and ``tf_static`` (namespaced ones too) keep theirs. A bag without a goal
-    gets ``goal`` (or its last odometry pose) published once, latched, on ``goal_pose``. A bag
-    without ``/clock`` (a real robot's) gets one from its receive times, at ``clock_hz``, as
-    ``ros2 bag play --clock`` does: run the live nodes with ``use_sim_time`` and its scans are
-    fresh to them.
-
-    :param rate: pace relative to the recording (2: twice as fast); <= 0 as fast as possible.
-    :param all_topics: play every topic, not only the inputs.
-    :param context: an rclpy context that is already initialised, or None to init one.
-    :param wait_s: how long to wait for subscribers before the first message [s].
-    :param clock_hz: rate of the ``/clock`` made for a bag without one [Hz]; 0: none.
-    :return: ``{topic: messages published}``.
-    :raises BagError: when the bag cannot be read.
-    """
-    import rclpy
-    from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile
-    from remove_nav.core.bags import odometry_pose, resolve_topics, topic_counts
-    from remove_nav.record import message_class
-
-    counts = topic_counts(path)
-    roles = resolve_topics(list(counts), {**REPLAY_TOPICS, **(topics or {})})
-    live_name = {roles['scan']: 'scan', roles['odom']: 'odom', roles['goal']: 'goal_pose'}
-    keep = {roles['clock']}
-
-    def kept(name):
-        return name in keep or name.split('/')[-1] in ('tf', 'tf_static')
-    own_context = context is None
-    if own_context:
-        from rclpy.context import Context
-        context = Context()
-        rclpy.init(context=context)
-    node = rclpy.create_node('remove_nav_replay', context=context)
-    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    publishers, sent, skipped = {}, {}, set()
-    try:
-        for stored, (msgtype, _) in sorted(counts.items()):
-            name = stored.lstrip('/')
-            if not (all_topics or name in live_name or kept(name)):
-                continue
-            cls = message_class(msgtype)
-            if cls is None:
-                log(f'skipping {stored}: type {msgtype} is not installed here')
-                skipped.add(stored)
-                continue
-            target = live_name.get(name, stored)
-            if name == roles['scan']:
-                qos = qos_profile_sensor_data
-            elif name in (roles['goal'], roles['state']) or name.endswith('tf_static'):
-                qos = latched
-            else:
-                qos = QoSProfile(depth=10)
-            publishers[stored] = (node.create_publisher(cls, target, qos), target)
-        if roles['scan'] not in {s.lstrip('/') for s in publishers}:
-            raise missing_topic_error(path, roles['scan'], None, '--scan-topic')
-        goal_pub = None
-        if not any(s.lstrip('/') == roles['goal'] for s in publishers):
-            goal = goal if goal is not None else _last_pose(path, roles['odom'], odometry_pose)
-            if goal is not None:
-                from geometry_msgs.msg import PoseStamped
-                goal_pub = node.create_publisher(PoseStamped, 'goal_pose', latched)
-                msg = PoseStamped()
-                msg.header.frame_id = 'odom'
-                msg.pose.position.x, msg.pose.position.y = float(goal[0]), float(goal[1])
-                msg.pose.orientation.w = 1.0
-                goal_pub.publish(msg)
-                log(f'published goal ({goal[0]:.2f}, {goal[1]:.2f}) on goal_pose (latched)')
-        deadline = time.monotonic() + wait_s
-        while time.monotonic() < deadline and not any(
-                p.get_subscription_count() for p, _ in publishers.values()):
-            time.sleep(0.02)
-        log('playing ' + ', '.join(f'{s} as {t}' if s.lstrip('/') != t.lstrip('/') else s
-                                   for s, (_, t) in sorted(publishers.items()))
-            + (f' at {rate:g}x' if rate > 0 else ' as fast as possible'))
-        clock_pub, last_clock = None, None
-        if clock_hz > 0 and not any(s.lstrip('/') == roles['clock'] for s in publishers):
-            from builtin_interfaces.msg import Time
-            from rosgraph_msgs.msg import Clock
-            clock_pub = node.create_publisher(Clock, '/clock', 10)
-            log(f'no {roles["clock"]} in the bag: publishing /clock from its receive times at '
-                f'{clock_hz:g} Hz')
-        start_wall = time.monotonic()
-        first = None
-        for stored, _, stamp, raw in read_raw(path, list(publishers)):
-            first = stamp if first is None else first
-            if clock_pub is not None:
-                # The clock ticks at clock_hz of bag time up to this message, as in ros2 bag
-                # play --clock; the message then goes out at its own time.
-                period_ns = int(1e9 / clock_hz)
-                ticks = [stamp] if last_clock is None else \
-                    range(last_clock + period_ns, stamp + 1, period_ns)
-                for tick in ticks:
-                    if rate > 0:
-                        delay = (tick - first) * 1e-9 / rate - (time.monotonic() - start_wall)
-                        if delay > 0:
-                            time.sleep(delay)
-                    clock_pub.publish(Clock(clock=Time(sec=tick // 1_000_000_000,
-                                                       nanosec=tick % 1_000_000_000)))
-                    sent['/clock'] = sent.get('/clock', 0) + 1
-                    last_clock = tick
-            if rate > 0:
-                delay = (stamp - first) * 1e-9 / rate - (time.monotonic() - start_wall)
-                if delay > 0:
-                    time.sleep(delay)
-            publisher, target = publishers[stored]
-            publisher.publish(raw)
-            sent[target] = sent.get(target, 0) + 1
-    finally:
-        node.destroy_node()
-        if own_context:
-            rclpy.try_shutdown(context=context)
-    return sent
-
-
-def _last_pose(path, odom_topic, odometry_pose):
-    from remove_nav.core.bags import read_messages
-    last = None
-    for _, _, msg in read_messages(path, [odom_topic]):
-        last = odometry_pose(msg)[:2]
-    return last
-
-
-# --- command line -------------------------------------------------------------------------
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog='remove-nav replay',
-        description='Run the RE-MOVE cost map, policy and uncertainty monitor offline over a '
-                    'rosbag2 (.db3 or .mcap, folder or file) and write a report of when and '
-                    'why the robot would have asked for help. With --publish, play the bag '
-                    'on live topics instead, to drive running nodes.')
-    parser.add_argument('bag', help='the bag folder, or its .db3 / .mcap file')
-    parser.add_argument('--out', metavar='DIR',
-                        help='where to write report.md and the plots (default: '
-                             'replay_<bag name> in the current folder)')
-    parser.add_argument('--goal', nargs=2, type=float, metavar=('X', 'Y'),
-                        help='goal in the odometry frame [m] (default: the bag\'s goal topic, '
-                             'else its last odometry pose)')
-    parser.add_argument('--scan-topic', default='scan', help='LaserScan topic (default scan)')
-    parser.add_argument('--odom-topic', default='odom', help='Odometry topic (default odom)')
-    parser.add_argument('--goal-topic', default='goal_pose',
-                        help='PoseStamped goal topic (default goal_pose)')
-    parser.add_argument('--state-topic', default='remove/state',
-                        help='RE-MOVE state topic of a recorded run (default remove/state)')
-    parser.add_argument('--model', metavar='PATH',
-                        help='policy file (.pt); default: the shipped Husky policy')
-    parser.add_argument('--params-file', metavar='YAML',
-                        help='node parameters to reproduce (default: the package\'s '
-                             'config/remove_nav.yaml, with the calibrated monitor)')
-    parser.add_argument('--scenario', metavar='NAME',
-                        help='scenario name or YAML whose obstacles the map shows (default: '
-                             'the one a simulated run names)')
-    parser.add_argument('--publish', action='store_true',
-                        help='play the bag on live topics through rclpy instead')
-    parser.add_argument('--rate', type=float, default=1.0,
-                        help='with --publish: pace relative to the recording (default 1; 0: '
-                             'as fast as possible)')
-    parser.add_argument('--clock-hz', type=float, default=40.0, metavar='HZ',
-                        help='with --publish, for a bag without /clock (a real robot\'s): '
-                             'publish /clock from its receive times at this rate, as ros2 bag '
-                             'play --clock does; run the nodes with use_sim_time:=true '
-                             '(default 40; 0: no clock)')
-    parser.add_argument('--all-topics', action='store_true',
-                        help='with --publish: play every topic, not only scan, odom, goal, '
-                             '/clock and tf')
-    return parser
-
-
-def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
-    topics = {'scan': args.scan_topic, 'odom': args.odom_topic, 'goal': args.goal_topic,
-              'state': args.state_topic}
-    try:
-        if args.publish:
-            sent = play_bag(args.bag, rate=args.rate, topics=topics,
-                            all_topics=args.all_topics, goal=args.goal,
-                            clock_hz=args.clock_hz)
-            print('published ' + ', '.join(f'{n} {t}' for t, n in sorted(sent.items())))
-            return 0
-        return _replay(args, topics)
-    except KeyboardInterrupt:
-        print('\nstopped', file=sys.stderr)
-        return 130
-    except (BagError, ConfigError, OSError, ValueError) as exc:
-        print(f'remove-nav replay: {exc}', file=sys.stderr)
-        return 2
-
-
-def _replay(args, topics) -> int:
-    from remove_nav.core.policy import EnsemblePolicy
-    settings = ReplaySettings.from_params(args.params_file)
-    policy = EnsemblePolicy.load(args.model) if args.model else EnsemblePolicy.load_default()
-    bag = pathlib.Path(args.bag)
-    print(f'replaying {bag}')
-    log, times = replay_bag(bag, goal=args.goal, topics=topics, policy=policy, progress=True,
-                            settings=settings)
-    for note in log.notes:
-        print(f'  {note}')
-    out = pathlib.Path(args.out) if args.out else pathlib.Path(
-        f'replay_{(bag.stem if bag.is_file() else bag.name) or "bag"}')
-    from remove_nav.report import write_report
-    paths = write_report(log, out, args.scenario, settings.changepoint.threshold,
-                         settings.changepoint.baseline)
-    if times:
-        print(f'it would have asked for help {len(times)} time(s):')
-        for n, request in enumerate(log.help_requests, 1):
-            x, y, _ = request.pose
-            print(f'  {n}. t={request.t:.2f} s at ({x:.2f}, {y:.2f}): {request.message}')
-    else:
-        print('it would not have asked for help')
-    if log.recorded_help_requests:
-        print('the recorded run asked at ' + ', '.join(
-            f't={r.t:.2f} s' for r in log.recorded_help_requests))
-    print(f'report: {paths["report"]}')
-    return 0
-
-
-if __name__ == '__main__':
-    sys.exit(main())

@@ -1,0 +1,7 @@
+"""``python -m remove_nav``: the ``remove-nav`` command, for where the entry point is not on PATH."""
+
+import sys
+
+from remove_nav.commands.cli import main
+
+sys.exit(main())
