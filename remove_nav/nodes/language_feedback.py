@@ -19,7 +19,6 @@ alone serves and the feedback says so once.
 
 import dataclasses
 import queue
-import re
 import threading
 
 from nav_msgs.msg import OccupancyGrid
@@ -30,18 +29,13 @@ from remove_nav import conversions
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.language import Translator, TranslatorSettings
 from remove_nav.core.language.grounding import View
+from remove_nav.core.language.lexicon import NO_REPLY, RESUME_REPLY, YES_REPLY
 from remove_nav.core import protocol
 from remove_nav.core.protocol import Topic
 from remove_nav.core.settings import setting, Settings
 from remove_nav.nodes import (Diagnostics, diagnostics_setting, OK, Readers, Reasons, run_node,
                               WARN)
 from remove_nav.params import declare_settings
-
-YES = re.compile(r"^\s*(yes|y|yeah|yep|ok|okay|confirm(ed)?|go ahead|do it|execute|correct|"
-                 r"that'?s right|yes please)[\s.!]*$", re.IGNORECASE)
-RESUME = re.compile(r'^\s*(resume|continue|carry on|go on|move on|you can go( now)?|'
-                    r'drive on( yourself)?)[\s.!]*$', re.IGNORECASE)
-NO = re.compile(r'^\s*(no|n|nope|wrong|discard|that\'?s wrong)[\s.!]*$', re.IGNORECASE)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -165,17 +159,17 @@ class LanguageFeedbackNode(Node):
             pending = self._pending
             if pending is not None and self.now() - pending[2] > self.config.confirm_timeout_s:
                 self._pending = pending = None
-            if pending is not None and YES.match(text):
+            if pending is not None and YES_REPLY.match(text):
                 self._pending = None
                 translation, original, _ = pending
                 self._execute(translation, original)
                 return
-            if pending is not None and NO.match(text):
+            if pending is not None and NO_REPLY.match(text):
                 self._pending = None
                 self._feedback('cancelled', text, 'Discarded that plan. Tell me again in other '
                                                   'words.')
                 return
-        if RESUME.match(text):
+        if RESUME_REPLY.match(text):
             # Hand control back to the policy, e.g. after a latched stop.
             self._send('resume', text)
             self._feedback('accepted', text, 'Resuming: the policy drives again.',

@@ -14,13 +14,15 @@ from remove_nav.core.actions import ActionSet
 
 
 def _literal(text: str) -> str:
-    """A GBNF string literal matching ``text`` exactly."""
+    """Write a GBNF string literal matching ``text`` exactly."""
     return json.dumps(text)
 
 
 def plan_grammar(action_set: ActionSet, max_steps: Optional[int] = None) -> str:
     """
-    The GBNF text: ``root`` is a list of ``{"action": <name>, "amount": <number or null>}``.
+    Write the GBNF text whose ``root`` is a list of ``{"action": <name>, "amount": <number>}``.
+
+    The amount may also be null (the action's default).
 
     :param action_set: the action names allowed.
     :param max_steps: most steps; the action set's ``max_steps`` if None or larger.

@@ -1,6 +1,7 @@
 """
-Grounding references in the robot's view: "through it" and "around it on the left" become
-metric steps computed from the robot's own cost map at the time it asked.
+Grounding references in the robot's view: "through it", "around it on the left" to steps.
+
+The references become metric steps computed from the robot's own cost map at the time it asked.
 
 The view is the robot-centric obstacle layer of :mod:`remove_nav.core.costmap` (REP-103
 ``base_link`` at the time of asking: x forward, y left; cells already grown by the inflation
@@ -65,7 +66,7 @@ class View:
     def from_occupancy(cls, values, width: int, height: int, resolution: float,
                        config: Optional[CostmapConfig] = None) -> 'View':
         """
-        The view of a published ``remove/costmap`` (``OccupancyGrid`` data, 0..100).
+        Make the view of a published ``remove/costmap`` (``OccupancyGrid`` data, 0..100).
 
         :param config: the cost map's weights and inflation; size and resolution come from
             the message.
@@ -144,8 +145,9 @@ class Grounder:
     def ground(self, reference: Reference, view: Optional[View],
                start: Sequence[float] = (0.0, 0.0, 0.0)) -> Grounded:
         """
-        The steps for ``reference`` seen in ``view``, from ``start`` (x, y, yaw in the view's
-        frame: the pose after the steps said before it).
+        Work out the steps for ``reference`` seen in ``view``, from ``start``.
+
+        ``start`` is (x, y, yaw) in the view's frame: the pose after the steps said before it.
 
         :raises GroundingError: with what to say instead.
         """
@@ -177,9 +179,11 @@ class Grounder:
 
     def _points(self, view: View, start) -> np.ndarray:
         """
-        Obstacle cells in the frame of ``start``, and the part behind them the LiDAR cannot
-        see (each cell ahead pushed back along the view's heading, up to ``hidden_depth``: the
-        depth of what faces the robot): ``(x, y, group, at the view's side edge, seen)`` rows.
+        Return the obstacle cells in the frame of ``start``, with the part the LiDAR cannot see.
+
+        That part is behind them: each cell ahead pushed back along the view's heading, up to
+        ``hidden_depth`` (the depth of what faces the robot). Rows are ``(x, y, group, at the
+        view's side edge, seen)``.
         """
         labels, _ = obstacle_groups(view.obstacle)
         rows, cols = np.nonzero(labels)
@@ -204,8 +208,11 @@ class Grounder:
         return np.concatenate(blocks) if blocks else np.zeros((0, 5))
 
     def _thing_ahead(self, view: View, points: np.ndarray, corridor: bool) -> Optional[_Thing]:
-        """The nearest group ahead: in the chassis's strip, or (``corridor`` False) anywhere
-        in front."""
+        """
+        Find the nearest group ahead.
+
+        :param corridor: in the chassis's strip only; False: anywhere in front.
+        """
         if not len(points):
             return None
         x, y, label, seen = points[:, 0], points[:, 1], points[:, 2], points[:, 4] > 0
@@ -320,8 +327,11 @@ class Grounder:
     # ------------------------------------------------------------------ clearance
 
     def _clear(self, points: np.ndarray, path: np.ndarray) -> bool:
-        """Whether the chassis keeps off every obstacle cell along ``path`` (pose to pose:
-        a turn in place when the position stays, else a straight drive)."""
+        """
+        Tell whether the chassis keeps off every obstacle cell along ``path``.
+
+        Pose to pose: a turn in place when the position stays, else a straight drive.
+        """
         if not len(points):
             return True
         xy = points[:, :2]
@@ -358,7 +368,7 @@ def _to_frame(path: np.ndarray, start) -> np.ndarray:
 
 
 def _motion_roles(action_set: ActionSet) -> dict:
-    """Action names by what they do: forward (straight), turn_left / turn_right (in place)."""
+    """Name the actions by what they do: forward (straight), turn_left / turn_right (in place)."""
     roles = {}
     for action in action_set.actions:
         v, omega = action.v, action.omega
@@ -374,8 +384,9 @@ def _motion_roles(action_set: ActionSet) -> dict:
 def integrate(action_set: ActionSet, steps: Sequence[dict],
               start: Sequence[float] = (0.0, 0.0, 0.0)) -> Tuple[float, float, float]:
     """
-    Where steps take a robot that starts at ``start`` (x, y, yaw), by the actions' velocities:
-    the pose a later reference is grounded from.
+    Return where steps take a robot that starts at ``start`` (x, y, yaw).
+
+    By the actions' velocities: the pose a later reference is grounded from.
     """
     x, y, yaw = (float(v) for v in start)
     for step in steps:

@@ -25,7 +25,12 @@ may also map to a tuple of tokens). Kinds:
   destination such as "to the door", False for a path such as "through the curtain"),
   ``det``, ``more``, ``filler`` (words that carry no motion: please, now, the robot; also the
   hedges next to an amount, "about", "roughly", "or so", "give or take": they never change it).
+
+The whole replies the language node answers before anything is parsed (:data:`YES_REPLY`,
+:data:`NO_REPLY`, :data:`RESUME_REPLY`) are here too, at the end.
 """
+
+import re
 
 NUMBER_WORDS = {
     'zero': 0, 'one': 1, 'two': 2, 'three': 3, 'four': 4, 'five': 5, 'six': 6, 'seven': 7,
@@ -360,7 +365,7 @@ FUZZY_KINDS = ('verb', 'dir', 'count', 'unit', 'each', 'alternate', 'respective'
 FUZZY_TARGETS = tuple(sorted({
     w for w, (kind, _) in WORDS.items()
     if kind in FUZZY_KINDS and len(w) >= 4}
-    | {w for w in NUMBER_WORDS if len(w) >= 4} | {w for w in TENS_WORDS}))
+    | {w for w in NUMBER_WORDS if len(w) >= 4} | set(TENS_WORDS)))
 
 # Filler words that keep a reference phrase going: "as many times as you went up before".
 REF_TAIL = frozenset((
@@ -369,3 +374,13 @@ REF_TAIL = frozenset((
     'with', 'for', 'in', 'just', 'first', 'step', 'one', 'then', 'had', 'have', 'youve',
     'done', 'did', 'to', 'on', 'of', 'was', 'it', 'previous', 'like', 'headed', 'stepped',
     'said', 'told', 'asked', 'moves', 'i', 'we'))
+
+# Whole replies, matched against all of the text ("yes, go left" is an instruction, not a yes).
+YES_REPLY = re.compile(r'^\s*(yes|y|yeah|yep|ok|okay|confirm(ed)?|go ahead|do it|execute|'
+                       r"correct|that'?s right|yes please)[\s.!]*$", re.IGNORECASE)
+"""Confirms the plan awaiting the operator's yes (a language model's plan)."""
+NO_REPLY = re.compile(r"^\s*(no|n|nope|wrong|discard|that'?s wrong)[\s.!]*$", re.IGNORECASE)
+"""Discards the plan awaiting the operator's yes."""
+RESUME_REPLY = re.compile(r'^\s*(resume|continue|carry on|go on|move on|you can go( now)?|'
+                          r'drive on( yourself)?)[\s.!]*$', re.IGNORECASE)
+"""Hands control back to the policy (after a stop); checked before "continue" is a drive."""

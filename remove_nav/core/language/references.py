@@ -1,7 +1,9 @@
 """
-References to what the robot sees, said without an amount: "drive through it", "go around the
-tree on the left", "pass it on the right", "go past the crate", "keep it on your left", "keep
-going until you are past the table", "head towards the door".
+References to what the robot sees, said without an amount, picked out of an instruction.
+
+"Drive through it", "go around the tree on the left", "pass it on the right", "go past the
+crate", "keep it on your left", "keep going until you are past the table", "head towards the
+door".
 
 Such a clause names no distance, so the parser must not fill one in (its default would park
 the robot inside a cloth). :func:`find_references` picks them out of an instruction; the
@@ -76,12 +78,12 @@ class Reference:
 
     @property
     def name(self) -> str:
-        """What to call the thing in an answer: "the cloth", or "it"."""
+        """Name the thing for an answer: "the cloth", or "it"."""
         return self.obj if self.obj.startswith(('the ', 'that ', 'this ')) else 'it'
 
 
 def split_clauses(text: str) -> List[str]:
-    """The clauses and separators of ``text``, in order (``''.join`` gives it back)."""
+    """Split ``text`` into clauses and separators, in order (``''.join`` gives it back)."""
     return _BOUNDARY.split(text)
 
 
@@ -107,7 +109,7 @@ def _reference_in(clause: str) -> Optional[Reference]:
 
 def find_references(text: str) -> Tuple[List[str], List[Optional[Reference]]]:
     """
-    The clauses of an instruction, and for each the reference it makes (None: not one).
+    Find the clauses of an instruction, and for each the reference it makes (None: not one).
 
     :return: ``(pieces, references)`` of equal length: ``pieces`` alternate clause and
         separator as :func:`split_clauses` gives them; a separator's reference is None.

@@ -96,7 +96,7 @@ class TranslatorSettings(Settings):
         GroundingSettings(), '"Through it", "around it on the left": grounded in the cost map.')
 
     def small_amount(self, unit: str) -> float:
-        """What "a bit" means in ``unit`` (``m``, ``deg``, ``s`` or ``cells``)."""
+        """Return what "a bit" means in ``unit`` (``m``, ``deg``, ``s`` or ``cells``)."""
         try:
             return {'m': self.small_distance_m, 'deg': self.small_turn_deg,
                     's': self.small_wait_s, 'cells': float(self.small_cells)}[unit]

@@ -24,9 +24,9 @@ from typing import List, Optional, Sequence, Tuple
 from remove_nav.core.actions import ActionSet
 from remove_nav.core.language.context import split_context
 from remove_nav.core.language.grounding import Grounder, GroundingError, integrate, View
-from remove_nav.core.language.references import find_references, THROUGH, TOWARDS
 from remove_nav.core.language.llm import LlmBackend
 from remove_nav.core.language.parser import InstructionParser
+from remove_nav.core.language.references import find_references, THROUGH, TOWARDS
 from remove_nav.core.language.settings import TranslatorSettings
 from remove_nav.core.language.validation import amount_text, check_amounts, check_step, \
     check_steps, plan_from_model, screen, UNIT_WORDS
@@ -79,8 +79,11 @@ class Translation:
         return self.status != 'rejected'
 
     def to_json_dict(self) -> dict:
-        """``{"status", "source", "steps"}``, plus ``"error"`` when rejected and ``"command"``
-        for stop / cancel."""
+        """
+        Return the answer as sent on the wire: ``{"status", "source", "steps"}``.
+
+        Plus ``"error"`` when rejected and ``"command"`` for stop / cancel.
+        """
         out = {'status': self.status, 'source': self.source,
                'steps': [{'action': s['action'], 'amount': s['amount']} for s in self.steps]}
         if self.status == 'rejected':
@@ -96,7 +99,9 @@ class Translation:
 def describe(steps: Sequence[dict], action_set: Optional[ActionSet] = None,
              confirm: bool = True, grounded: Sequence[str] = ()) -> str:
     """
-    A plan in words: ``I understood: turn left 90 degrees, forward 2 m. Reply yes to execute.``
+    Say a plan in words, for the operator.
+
+    For example ``I understood: turn left 90 degrees, forward 2 m. Reply yes to execute.``
 
     :param action_set: gives each action's unit; without it the Husky and grid names are known.
     :param confirm: end with the request to confirm.
@@ -154,8 +159,9 @@ class Translator:
     def with_llm(cls, action_set: ActionSet,
                  settings: Optional[TranslatorSettings] = None) -> 'Translator':
         """
-        A translator that starts its own LLM backend (loading in the background) when
-        ``settings.llm.enabled``; :meth:`close` stops it.
+        Make a translator that starts its own LLM backend when ``settings.llm.enabled``.
+
+        The model loads in the background; :meth:`close` stops it.
         """
         settings = settings or TranslatorSettings()
         llm = None
@@ -246,14 +252,16 @@ class Translator:
         not_understood = f'I did not understand {_quote_words(parse.unexplained)}'
         if not parse.cue:
             return self._reject(f'{not_understood}. Say which way to go and how far, for '
-                                f"example {self.parser.example()!r}.", parse)
+                                f'example {self.parser.example()!r}.', parse)
         return self._ask_llm(text, parse, not_understood)
 
     def _ground(self, text: str, previous, view: Optional[View]):
         """
-        ``(text, grounded, reason)``: the instruction with every reference said without an
-        amount replaced by the steps worked out from ``view``, in the parser's own words; or
-        the question to ask instead (``reason``).
+        Replace the references said without an amount by steps worked out from ``view``.
+
+        :return: ``(text, grounded, reason)``: the instruction with every such reference
+            replaced by its steps, in the parser's own words; or the question to ask instead
+            (``reason``).
         """
         pieces, refs = find_references(text)
         if not any(refs):
@@ -317,7 +325,7 @@ class Translator:
 
     def _ask_llm(self, text, parse, not_understood) -> Translation:
         llm = self.llm
-        hint = f"Say which way to go and how far, for example {self.parser.example()!r}."
+        hint = f'Say which way to go and how far, for example {self.parser.example()!r}.'
         if llm is None:
             return self._reject(f'{not_understood}. {hint}', parse)
         try:

@@ -9,8 +9,8 @@ sequence within the set's step and time limits. Messages are written for the ope
 """
 
 import math
-import re
 from numbers import Real
+import re
 from typing import Any, List, Optional, Sequence, Tuple
 
 from remove_nav.core.actions import ActionSet
@@ -172,8 +172,10 @@ def check_amounts(steps: Sequence[dict], action_set: ActionSet, joined: bool = F
 
 def check_steps(steps: Any, action_set: ActionSet, joined: bool = True) -> Optional[str]:
     """
-    A whole plan: every step valid, each within its action's limit, the sequence within the
-    set's step count and duration limits.
+    Check a whole plan: every step, and the sequence as a whole.
+
+    Every step must be valid and within its action's limit, the sequence within the set's step
+    count and duration limits.
 
     :param steps: a list of ``{'action': name, 'amount': number or None}``.
     :param joined: consecutive moves were joined into these steps (said in the message).
@@ -235,7 +237,7 @@ def plan_from_model(data: Any, action_set: ActionSet) -> Tuple[List[dict], Optio
     if not data:
         return [], 'the language model found no steps in it'
     for n, step in enumerate(data, 1):
-        reason = check_step(step, action_set, f'step {n} of the language model\'s plan')
+        reason = check_step(step, action_set, f"step {n} of the language model's plan")
         if reason:
             return [], reason
     if len(data) > 4 * action_set.max_steps:
