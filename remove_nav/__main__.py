@@ -1,4 +1,4 @@
-"""``python -m remove_nav``: the ``remove-nav`` command, for where the entry point is not on PATH."""
+"""``python -m remove_nav``: the ``remove-nav`` command, where its entry point is not on PATH."""
 
 import sys
 

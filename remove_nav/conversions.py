@@ -12,12 +12,11 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
+from remove_nav.core import protocol
+from remove_nav.core.transport import quaternion_to_yaw, seconds_to_stamp, yaw_to_quaternion
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
-
-from remove_nav.core import protocol
-from remove_nav.core.transport import quaternion_to_yaw, seconds_to_stamp, yaw_to_quaternion
 
 
 # --- time ----------------------------------------------------------------------------------
@@ -139,7 +138,7 @@ def twist_values(msg):
 
 
 def velocity_msg(v, omega, stamped: bool, stamp_s=0.0, frame_id='base_link'):
-    """A ``TwistStamped`` (Clearpath's Jazzy Husky, diff_drive_controller) or a ``Twist``."""
+    """Build a ``TwistStamped`` (Clearpath's Jazzy Husky, diff_drive_controller) or a ``Twist``."""
     twist = Twist()
     twist.linear.x = float(v)
     twist.angular.z = float(omega)
@@ -203,8 +202,10 @@ def occupancy_grid_array(msg: OccupancyGrid) -> np.ndarray:
 def markers_msg(stamp_s: float, odom_frame: str, base_frame: str, half_length: float,
                 half_width: float, goal=None, path=(), helps=(), label: str = ''):
     """
-    ``visualization_msgs/MarkerArray`` for RViz: the chassis footprint, the goal, the path
-    driven, each help request (a red sphere and its reason) and a line of text over the robot.
+    Build the ``visualization_msgs/MarkerArray`` for RViz.
+
+    The chassis footprint, the goal, the path driven, each help request (a red sphere and its
+    reason) and a line of text over the robot.
 
     :param path: ``[(x, y)]`` in ``odom_frame`` [m]; :param helps: ``[(x, y, reason)]``.
     """
@@ -255,7 +256,7 @@ def markers_msg(stamp_s: float, odom_frame: str, base_frame: str, half_length: f
 
 
 def json_msg(payload: Mapping[str, Any]) -> String:
-    """A ``std_msgs/String`` carrying ``payload`` as JSON (DESIGN.md section 4)."""
+    """Wrap ``payload`` as JSON in a ``std_msgs/String`` (DESIGN.md section 4)."""
     return String(data=protocol.encode(payload))
 
 
@@ -270,7 +271,7 @@ def parse_json_msg(msg: String, schema: Optional[str] = None) -> dict:
 
 def help_request_from_msg(msg: String) -> dict:
     """
-    A ``remove/help_request`` from its ``std_msgs/String``, its fields' types checked.
+    Decode a ``remove/help_request`` from its ``std_msgs/String``, its fields' types checked.
 
     :raises ValueError: with a reason a person can act on.
     """

@@ -19,8 +19,9 @@ HELP_SUFFIX = '/' + Topic.HELP_REQUEST
 
 def help_namespaces(topics: Iterable[str]) -> List[str]:
     """
-    The namespaces of the topics that are help requests: ``/robot1/remove/help_request`` ->
-    ``/robot1``; a stack without a namespace is ``/``.
+    Return the namespaces of the topics that are help requests.
+
+    ``/robot1/remove/help_request`` -> ``/robot1``; a stack without a namespace is ``/``.
     """
     out = set()
     for name in topics:
@@ -32,12 +33,12 @@ def help_namespaces(topics: Iterable[str]) -> List[str]:
 
 
 def topic(namespace: str, name: str) -> str:
-    """The absolute topic ``name`` of the robot under ``namespace``."""
+    """Return the absolute topic ``name`` of the robot under ``namespace``."""
     return f'/{name}' if namespace == '/' else f'{namespace}/{name}'
 
 
 def robot_name(namespace: str) -> str:
-    """What the person calls the robot: its namespace without the slash (``robot1``)."""
+    """Return what the person calls the robot: its namespace without the slash (``robot1``)."""
     return namespace.strip('/') or '(root)'
 
 
@@ -88,7 +89,7 @@ class Fleet:
         return added, dropped
 
     def on_help(self, namespace: str, payload: dict, t: float) -> Optional[Request]:
-        """A help request heard at ``t``; the new open request, or None (a copy, unknown)."""
+        """Take a help request heard at ``t``; the new open request, or None (a copy, unknown)."""
         robot = self.robots.get(namespace)
         if robot is None:
             return None
@@ -127,14 +128,14 @@ class Fleet:
         return None
 
     def target(self) -> Optional[str]:
-        """Who an answer goes to: the selected robot, else the one waiting longest."""
+        """Return who an answer goes to: the selected robot, else the one waiting longest."""
         if self.selected in self.robots:
             return self.selected
         waiting = self.open_requests()
         return waiting[0].robot if waiting else None
 
     def answered(self, namespace: str):
-        """An answer went to ``namespace``: its oldest request is closed, the selection ends."""
+        """Note an answer sent to ``namespace``: its oldest request closes, the selection ends."""
         robot = self.robots.get(namespace)
         if robot is not None:
             robot.answers += 1
@@ -143,7 +144,7 @@ class Fleet:
         self.selected = None
 
     def lines(self, t: float) -> List[str]:
-        """The console's view: open requests oldest first, then every robot at a glance."""
+        """Render the console's view: open requests oldest first, then each robot at a glance."""
         out = []
         for r in self.open_requests():
             out.append(f'  {robot_name(r.robot)} waits {t - r.heard_at:5.1f} s: {r.message}')

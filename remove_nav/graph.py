@@ -1,8 +1,8 @@
 """
-What else is in a node's namespace, by graph introspection (rclpy's graph queries, no
-spinning): a robot that already publishes
-odometry or scans (beside which no simulator may run), and another navigator taking goals or
-driving ``cmd_vel`` (Nav2 in the same namespace).
+What else is in a node's namespace, by graph introspection (rclpy's graph queries, no spinning).
+
+A robot that already publishes odometry or scans (beside which no simulator may run), and
+another navigator taking goals or driving ``cmd_vel`` (Nav2 in the same namespace).
 """
 
 import time
@@ -22,10 +22,11 @@ GOAL_READERS = frozenset({'policy', 'costmap_builder', 'dwa_baseline'})
 
 def other_navigators(node) -> List[str]:
     """
-    Who else in the node's namespace drives ``cmd_vel`` or takes ``goal_pose`` (graph
-    introspection): Nav2's ``bt_navigator`` takes ``goal_pose`` and its controller (through
-    the velocity smoother) drives ``cmd_vel``, so two navigators would answer one RViz goal
-    and fight over the base.
+    Find who else in the node's namespace drives ``cmd_vel`` or takes ``goal_pose``.
+
+    By graph introspection: Nav2's ``bt_navigator`` takes ``goal_pose`` and its controller
+    (through the velocity smoother) drives ``cmd_vel``, so two navigators would answer one RViz
+    goal and fight over the base.
 
     :return: one phrase per node found, e.g. ``/a200_0000/bt_navigator subscribes to
         /a200_0000/goal_pose``; empty when the stack is alone.
@@ -56,8 +57,10 @@ class Refused(RuntimeError):
 
 def foreign_publishers(node, topics, allowed=()) -> List[str]:
     """
-    Publishers of ``topics`` (resolved by ``node``, so its namespace and remappings apply)
-    other than ``node`` itself and the nodes named in ``allowed`` of its namespace.
+    Find the publishers of ``topics`` other than ``node`` itself and the nodes in ``allowed``.
+
+    The topics are resolved by ``node``, so its namespace and remappings apply; ``allowed``
+    names nodes of its namespace.
 
     :return: one phrase per publisher, e.g. ``/a200_0000/ekf_node publishes
         /a200_0000/odom``.
@@ -77,9 +80,10 @@ def foreign_publishers(node, topics, allowed=()) -> List[str]:
 
 def refuse_beside_a_platform(node, topics=('odom', 'scan'), allowed=(), wait_s: float = 0.0):
     """
-    Raise :class:`Refused` when something else already publishes odometry or scans in the
-    node's namespace: a simulated robot (or a scripted person) must never stand in beside a
-    real one, whose base would then be driven from a made-up world.
+    Raise :class:`Refused` when something else already publishes odometry or scans.
+
+    Checked in the node's namespace: a simulated robot (or a scripted person) must never stand
+    in beside a real one, whose base would then be driven from a made-up world.
 
     :param wait_s: first watch the graph this long [s, wall clock]: discovery takes a moment,
         and a platform that is not yet seen cannot be refused.

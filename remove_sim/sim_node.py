@@ -15,21 +15,22 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
-from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import LaserScan
-from std_msgs.msg import String
+from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile
 
 from remove_nav import conversions
 from remove_nav.core.protocol import SIM_STATUS_SCHEMA, STATE_SCHEMA, Topic
 from remove_nav.core.settings import ConfigError, setting, Settings
 from remove_nav.fleet import Fleet, topic
-from remove_nav.nodes import Diagnostics, diagnostics_setting, OK, Reasons, run_node
 from remove_nav.graph import refuse_beside_a_platform
+from remove_nav.nodes import Diagnostics, diagnostics_setting, OK, Reasons, run_node
 from remove_nav.params import declare_settings
-from remove_sim.operator import REPLY_DELAY_S, ReplySchedule, ScriptedOperator
+from remove_sim.husky_operator import REPLY_DELAY_S, ReplySchedule, ScriptedOperator
 from remove_sim.scenario import load_scenario
 from remove_sim.world import HuskyConfig, HuskyWorld
+
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import LaserScan
+from std_msgs.msg import String
 
 
 @dataclasses.dataclass(frozen=True)
@@ -96,6 +97,8 @@ class HuskySimNode(Node):
 
     def __init__(self, driven: bool = False, **kwargs):
         """
+        Declare the parameters, load the scenario's world and make the topics.
+
         :param driven: no loop of its own: a lockstep driver in the same process calls
             :meth:`publish_odometry`, :meth:`publish_scan`, :meth:`publish_clock` and
             :meth:`advance` (:func:`remove_nav.runners.bringup.lockstep`).
@@ -246,15 +249,16 @@ class HuskySimNode(Node):
 
     def advance(self, period: float):
         """
-        Driven lockstep: move the world one control period under the latest command, as the
-        in-process runner does (one :meth:`~remove_sim.world.HuskyWorld.step` per period).
+        Move the world one control period under the latest command (driven lockstep).
+
+        As the in-process runner does: one :meth:`~remove_sim.world.HuskyWorld.step` per period.
         """
         v, omega = self._command()
         self.world.step(v, omega, period)
         self._after_step()
 
     def status(self) -> dict:
-        """The ``remove/sim/status/v1`` payload."""
+        """Return the ``remove/sim/status/v1`` payload."""
         w = self.world
         x, y, yaw = w.pose()
         return {'schema': SIM_STATUS_SCHEMA, 'scenario': w.scenario.name, 'time': round(w.time, 4),
@@ -301,7 +305,7 @@ class ScriptedOperatorNode(Node):
     """
     Answers help requests in words on ``remove/instruction``, from the scenario's ground truth.
 
-    The logic is :class:`remove_sim.operator.ScriptedOperator`; this node only waits for a
+    The logic is :class:`remove_sim.husky_operator.ScriptedOperator`; this node only waits for a
     request, looks up the robot's pose (from the request, else odometry) and speaks.
     """
 
@@ -357,8 +361,8 @@ class FleetOperatorNode(Node):
     It serves every robot of :class:`remove_nav.fleet.Fleet` (the fleet console's
     bookkeeping): it takes the request that has waited longest, spends ``reply_delay_s`` of
     sim time answering it (the rest queue meanwhile), and says the words of that robot's own
-    :class:`~remove_sim.operator.ScriptedOperator` (its world's ground truth, where the robot is
-    by its odometry) on that robot's ``remove/instruction``. It keeps what a fleet report
+    :class:`~remove_sim.husky_operator.ScriptedOperator` (its world's ground truth, where the
+    robot is by its odometry) on that robot's ``remove/instruction``. It keeps what a fleet report
     needs: per robot the waits, and which words went where.
 
     :param robots: ``{namespace: (scenario name, seed)}`` of the robots it looks after.

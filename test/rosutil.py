@@ -10,7 +10,7 @@ from rclpy.executors import SingleThreadedExecutor
 
 @contextlib.contextmanager
 def ros_context():
-    """A private rclpy context (its own DDS participant set), shut down afterwards."""
+    """Yield a private rclpy context (its own DDS participant set), shut down afterwards."""
     context = Context()
     rclpy.init(context=context)
     try:

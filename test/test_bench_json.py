@@ -16,6 +16,6 @@ def test_json_into_a_folder_that_does_not_exist_yet(tmp_path):
 def test_no_benchmark_writes_its_json_another_way():
     folder = REPO / 'remove_nav' / 'benchmarks'
     others = [p.name for p in sorted(folder.glob('*.py')) if p.name != '__init__.py'
-              and ('json.dump' in p.read_text() or "open(args.json" in p.read_text())]
+              and ('json.dump' in p.read_text() or 'open(args.json' in p.read_text())]
     assert others == []
     assert pathlib.Path(folder / '__init__.py').read_text().count('json.dumps') == 1

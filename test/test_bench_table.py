@@ -1,5 +1,8 @@
-"""`remove-nav bench table` on a tiny run: the JSON the acceptance checks read, the markdown, the
-figure, and clear errors for bad arguments."""
+"""
+`remove-nav bench table` on a tiny run, and clear errors for bad arguments.
+
+The tiny run writes the JSON the acceptance checks read, the markdown and the figure.
+"""
 
 import json
 import math

@@ -1,26 +1,27 @@
 """
-A laser blind within 0.9 m of the robot's centre (a Velodyne's ``min_range``), in the PyBullet
-world, under the RE-MOVE loop: the operator's guarded steps turn the robot towards a wall it
-drove past, then tell it to drive on. The wall is 0.7 m ahead, inside what the laser cannot see:
-only the cost map's memory of it stops the robot.
+A laser blind within 0.9 m of the robot: only the cost map's memory stops it at a wall.
+
+The laser is blind within 0.9 m of the robot's centre (a Velodyne's ``min_range``). In the
+PyBullet world, under the RE-MOVE loop, the operator's guarded steps turn the robot towards a
+wall it drove past, then tell it to drive on. The wall is 0.7 m ahead, inside what the laser
+cannot see: only the cost map's memory of it stops the robot.
 """
 
 import pytest
-import yaml
-
 from remove_nav.core.costmap import CostmapBuilder
 from remove_nav.core.loop import HuskyEmbodiment, LoopConfig, RemoveLoop
 from remove_nav.core.policy import EnsemblePolicy
 from remove_nav.core.protocol import Mode
 from remove_sim import HuskyWorld, load_scenario
 from stepping import sensed_layer
+import yaml
 
 STEPS = [{'action': 'forward', 'amount': 1.5}, {'action': 'turn_left', 'amount': 90.0},
          {'action': 'forward', 'amount': 1.0}]
 
 
 def wall_beside(tmp_path, face_y):
-    """A 2 m wall along the path, its face ``face_y`` to the left; a laser blind to 0.9 m."""
+    """Build a 2 m wall along the path, its face ``face_y`` to the left; a laser blind to 0.9 m."""
     data = {'name': 'wall_beside', 'time_limit_s': 60,
             'start': {'x': 0.0, 'y': 0.0, 'yaw': 0.0}, 'goal': {'x': 30.0, 'y': 0.0},
             'lidar': {'beams': 720, 'fov_deg': 360, 'range_min': 0.9, 'range_max': 30.0,
@@ -33,7 +34,7 @@ def wall_beside(tmp_path, face_y):
 
 
 def carry_out(scenario, remember=True):
-    """The steps at 20 Hz with a 10 Hz scan; how it ended."""
+    """Carry out the steps at 20 Hz with a 10 Hz scan; return how it ended."""
     config = LoopConfig()
     loop = RemoveLoop(HuskyEmbodiment(EnsemblePolicy.load_default(), config), config)
     builder = CostmapBuilder(loop.body.costmap)

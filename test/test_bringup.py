@@ -1,7 +1,4 @@
-"""
-`remove-nav up`: every node in one process, in real time, as a user starts it where the launch
-tools are not installed.
-"""
+"""`remove-nav up`: every node in one process, in real time, where the launch tools are missing."""
 
 import json
 import signal
@@ -11,9 +8,8 @@ import time
 
 import pytest
 from rclpy.node import Node
-from std_msgs.msg import String
-
 from rosutil import executor_with, ros_context, spin_until
+from std_msgs.msg import String
 
 pytestmark = [pytest.mark.slow, pytest.mark.ros]
 

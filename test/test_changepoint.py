@@ -17,6 +17,7 @@ from remove_nav.core.changepoint import (ChangepointConfig, ChangepointResult,
                                          NormalGammaPrior, OnlineChangepointDetector)
 from remove_nav.core.changepoint_calibration import baseline_from, calibrate
 from remove_nav.core.changepoint_offline import offline_changepoints, offline_posterior
+from remove_nav.core.monitor import HelpDetector
 from remove_nav.core.settings import ConfigError
 
 SIGMA = 0.5
@@ -42,7 +43,7 @@ def pw_constant(seed, lengths, levels, sigma=SIGMA):
 
 
 def help_indices(signal, config=None, **settings):
-    detector = OnlineChangepointDetector(config, **settings)
+    detector = HelpDetector(config, **settings)
     return [i for i, x in enumerate(signal) if detector.update(x).help]
 
 
@@ -92,7 +93,7 @@ def test_a_decrease_never_requests_help(drop, sigma):
     for seed in range(20):
         signal, changes = pw_constant(seed, [200, 150, 150], [1.0, 1 / drop, 1 / drop ** 2],
                                       sigma=sigma)
-        detector = OnlineChangepointDetector()
+        detector = HelpDetector()
         results = [detector.update(x) for x in signal]
         assert not any(r.help for r in results), f'a {drop}x decrease requested help'
         # (the second drop may end below the noise floor eps, where nothing counts)
@@ -102,7 +103,7 @@ def test_a_decrease_never_requests_help(drop, sigma):
 
 def test_a_rise_below_the_factor_does_not_request_help():
     signal, _ = pw_constant(5, [300, 100], [1.0, 2.0], sigma=0.1)
-    detector = OnlineChangepointDetector(factor=3.0)
+    detector = HelpDetector(factor=3.0)
     results = [detector.update(x) for x in signal]
     assert max(r.changepoint_probability for r in results[300:310]) > 0.99
     assert not any(r.help for r in results)
@@ -111,7 +112,7 @@ def test_a_rise_below_the_factor_does_not_request_help():
 
 def test_the_result_reports_the_new_regime_and_the_means():
     signal, (jump,) = pw_constant(1, [300, 30], [1.0, 20.0], sigma=0.2)
-    detector = OnlineChangepointDetector()
+    detector = HelpDetector()
     results = [detector.update(x) for x in signal]
     first = next(r for r in results if r.help)
     assert first.index - jump == LAG
@@ -142,7 +143,7 @@ def test_scale_does_not_change_decisions():
 
 def test_no_request_during_warm_up():
     signal, _ = pw_constant(4, [10, 300], [1.0, 30.0])
-    detector = OnlineChangepointDetector()
+    detector = HelpDetector()
     results = [detector.update(x) for x in signal]
     assert all(r.warming_up and not r.help for r in results[:20])
     assert not results[20].warming_up
@@ -157,7 +158,7 @@ def test_reset_with_hold_off_suppresses_an_immediate_retrigger():
     signal, (jump, dip, back) = pw_constant(6, [300, 30, 8, 60], [1.0, 20.0, 1.0, 20.0])
 
     def run(hold_off):
-        detector = OnlineChangepointDetector()
+        detector = HelpDetector()
         helps = []
         for i, x in enumerate(signal):
             if detector.update(x).help:
@@ -176,7 +177,7 @@ def test_reset_with_hold_off_suppresses_an_immediate_retrigger():
 
 def test_help_comes_back_after_the_hold_off():
     signal, (jump, _, again) = pw_constant(7, [300, 30, 120, 30], [1.0, 20.0, 1.0, 20.0])
-    detector = OnlineChangepointDetector(hold_off=40)
+    detector = HelpDetector(hold_off=40)
     helps = []
     for i, x in enumerate(signal):
         if detector.update(x).help:
@@ -207,6 +208,17 @@ def test_non_finite_samples_are_rejected_without_touching_the_state():
         assert got == expected
         before = got
     assert dirty.log_evidence == clean.log_evidence
+
+
+def test_the_detector_computes_posteriors_and_the_monitor_decides():
+    signal, (jump,) = pw_constant(1, [300, 30], [1.0, 20.0], sigma=0.2)
+    detector, asking = OnlineChangepointDetector(), HelpDetector()
+    results = [detector.update(x) for x in signal]
+    asked = [asking.update(x) for x in signal]
+    assert not any(r.help for r in results)
+    assert [i for i, r in enumerate(asked) if r.help] == [jump + LAG]
+    # The same posteriors: asking adds only the decision.
+    assert [dataclasses.replace(r, help=False) for r in asked] == results
 
 
 def test_a_non_finite_first_sample_is_rejected():
@@ -312,7 +324,7 @@ def test_reset_starts_the_posterior_afresh():
     detector = OnlineChangepointDetector()
     for x in signal[:50]:
         detector.update(x)
-    detector.reset(hold_off=False)
+    detector.reset()
     results = [detector.update(x) for x in signal[50:]]
     posteriors, log_evidence = reference_bocpd(list(np.log(signal[50:] + detector.eps)),
                                                detector.prior, detector.config.hazard)
@@ -472,13 +484,13 @@ def test_a_calibrated_baseline_catches_a_stream_that_starts_high():
     config = baseline_from(free, ChangepointConfig(eps_min=0.05))
     assert config.baseline == pytest.approx(0.01, rel=0.1)
     high = rng.lognormal(np.log(1.3), 0.2, 40)
-    primed = OnlineChangepointDetector(config)
+    primed = HelpDetector(config)
     first = next(i for i, x in enumerate(high) if primed.update(x).help)
     assert first <= 4
-    plain = OnlineChangepointDetector(eps_min=0.05)
+    plain = HelpDetector(eps_min=0.05)
     assert not any(plain.update(x).help for x in high)
     # Obstacle-free streams stay quiet with the calibrated baseline.
-    quiet = OnlineChangepointDetector(config)
+    quiet = HelpDetector(config)
     assert not any(quiet.update(x).help for x in rng.lognormal(np.log(0.01), 0.5, 5000))
 
 
@@ -487,7 +499,7 @@ def test_from_a_calibrated_baseline_a_level_still_high_after_the_hold_off_asks_a
     rng = np.random.default_rng(4)
 
     def after_feedback(level):
-        detector = OnlineChangepointDetector(config)
+        detector = HelpDetector(config)
         helps = []
         stream = np.concatenate([0.01 * rng.lognormal(0, 0.5, 100), np.full(20, 1.3)])
         for x in stream:

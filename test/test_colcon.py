@@ -6,9 +6,8 @@ import shutil
 import subprocess
 import sys
 
-import pytest
-
 from conftest import REPO
+import pytest
 
 pytestmark = pytest.mark.slow
 

@@ -30,7 +30,7 @@ NO_INFLATION = CostmapConfig(resolution=0.125, inflation_radius=0.0)
 
 
 def scan(**returns):
-    """A 720-beam scan with no return (+inf) except ``{beam_index: range}``."""
+    """Build a 720-beam scan with no return (+inf) except ``{beam_index: range}``."""
     ranges = np.full(BEAMS, np.inf, dtype=np.float32)
     for index, value in returns.items():
         ranges[int(index.lstrip('b'))] = value
@@ -352,7 +352,7 @@ def test_the_published_grid_gives_back_the_float_map_exactly():
 # --- the blind zone: what a scan cannot see, it cannot clear ---------------------------------
 
 def _scan_of_wall(builder, wall_x, robot_x, range_min, drop=True):
-    """A 720-beam scan of a wall across x = ``wall_x`` (odom), robot at (robot_x, 0, 0)."""
+    """Build a 720-beam scan of a wall across x = ``wall_x`` (odom), robot at (robot_x, 0, 0)."""
     angles = -math.pi + np.arange(720) * (2 * math.pi / 720)
     with np.errstate(divide='ignore'):
         ranges = np.where(np.cos(angles) > 0.3, (wall_x - robot_x) / np.cos(angles), np.inf)

@@ -8,14 +8,13 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
 import pytest
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
-from sensor_msgs.msg import LaserScan
-
+from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile
 from remove_nav import conversions
 from remove_nav.core.costmap import (CostmapBuilder, CostmapConfig, occupancy_full_scale,
                                      occupancy_values_to_costmap, point_to_cell)
 from remove_nav.nodes.costmap_builder import CostmapBuilderNode
 from rosutil import executor_with, ros_context, spin_until
+from sensor_msgs.msg import LaserScan
 
 pytestmark = pytest.mark.ros
 N = 720
@@ -72,7 +71,7 @@ def test_no_map_until_odometry_and_goal(graph):
 
 
 def first_map(driver, executor):
-    """A goal, then odometry and a scan until the first cost map comes; that map."""
+    """Send a goal, then odometry and a scan until the first cost map comes; return that map."""
     driver.goal_pub.publish(conversions.pose_stamped_msg(10.0, 0.0, 0.0, 0.0))
     settle(executor)
     assert spin_until(executor, lambda: driver.maps, timeout_s=5.0,
@@ -104,9 +103,9 @@ def test_scan_becomes_an_occupancy_grid_with_the_obstacle_ahead(graph):
 
 
 @pytest.mark.parametrize('bad', [
-    dict(angle_increment=-0.01),
-    dict(ranges=np.array([], dtype=np.float32)),
-    dict(age=5.0),
+    {'angle_increment': -0.01},
+    {'ranges': np.array([], dtype=np.float32)},
+    {'age': 5.0},
 ])
 def test_bad_scans_produce_no_map_and_the_node_keeps_running(graph, bad):
     node, driver, executor = graph

@@ -7,9 +7,9 @@ import sys
 
 import pytest
 
+from remove_nav.bags.runlog import RunLog
 from remove_nav.commands import demo
 from remove_nav.runners.replay import replay_bag
-from remove_nav.bags.runlog import RunLog
 
 pytestmark = [pytest.mark.slow, pytest.mark.ros]
 CONTROL_PERIOD = 0.05

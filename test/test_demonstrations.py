@@ -1,11 +1,10 @@
 """Expert demonstrations from the simulator and from real rosbag2 files."""
 
+from bagutil import write_drive_bag
 import numpy as np
 import pytest
-
-from bagutil import write_drive_bag
-from remove_nav.core.actions import load_action_set
 from remove_nav.bags.reading import BagError, demonstrations_from_bag
+from remove_nav.core.actions import load_action_set
 from remove_nav.core.costmap import CostmapConfig
 from remove_nav.core.demonstrations import DemonstrationError, Demonstrations, snap_to_action
 from remove_sim import load_scenario

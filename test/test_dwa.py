@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from remove_nav.core.dwa import DWAConfig, DWAPlanner, footprint_circles, scan_points
-from remove_nav.core.navfn import ObstacleGrid, navigation_function
+from remove_nav.core.navfn import navigation_function, ObstacleGrid
 from remove_nav.runners.episode import run_dwa_episode
 from remove_sim import HuskyWorld, load_scenario
 

@@ -1,5 +1,8 @@
-"""The dwa_baseline node over real rclpy and DDS: it drives to a goal, and holds still on bad or
-missing input."""
+"""
+The dwa_baseline node over real rclpy and DDS.
+
+It drives to a goal, and holds still on bad or missing input.
+"""
 
 import json
 import math
@@ -9,13 +12,12 @@ from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
-from sensor_msgs.msg import LaserScan
-from std_msgs.msg import String
-
+from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile
 from remove_nav import conversions
 from remove_nav.nodes.dwa_baseline import DWABaselineNode
 from rosutil import executor_with, ros_context, spin_until
+from sensor_msgs.msg import LaserScan
+from std_msgs.msg import String
 
 pytestmark = pytest.mark.ros
 BEAMS = 360

@@ -1,6 +1,7 @@
 """
-The whole graph, every node its own process over real DDS: the RE-MOVE loop end to end, and
-what happens when parts of it die or are fed garbage.
+The whole graph, every node its own process over real DDS.
+
+The RE-MOVE loop end to end, and what happens when parts of it die or are fed garbage.
 """
 
 import contextlib
@@ -11,14 +12,13 @@ import signal
 import subprocess
 import sys
 
+from conftest import REPO
 import pytest
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
-from std_msgs.msg import String
-
-from conftest import REPO
 from remove_nav import conversions
 from rosutil import executor_with, ros_context, spin_until
+from std_msgs.msg import String
 
 pytestmark = [pytest.mark.slow, pytest.mark.ros]
 BIN = pathlib.Path(sys.executable).parent
@@ -41,7 +41,7 @@ def start(name, *params, log_dir, namespace=''):
 def graph(tmp_path, scenario='tree', operator=True, seed=0, namespace='', monitor=True):
     sim = ['scenario:=' + scenario, f'seed:={seed}', 'lockstep_hz:=20.0',
            'real_time_factor:=0.0']
-    run = dict(log_dir=tmp_path, namespace=namespace)
+    run = {'log_dir': tmp_path, 'namespace': namespace}
     procs = {'husky_sim': start('husky_sim', *sim, **run)}
     for name in ('costmap_builder', 'policy') + (('uncertainty_monitor',) if monitor else ()):
         procs[name] = start(name, **run)
@@ -83,7 +83,7 @@ JSON_TOPICS = ('remove/help_request', 'remove/action_sequence', 'remove/feedback
 
 
 def consoles(tmp_path, namespace=''):
-    """The one-robot and the fleet console, as a person starts them in a terminal."""
+    """Start the one-robot and the fleet console, as a person starts them in a terminal."""
     args = ['--ros-args', '-r', f'__ns:=/{namespace}'] if namespace else []
     out = {}
     for name, extra in (('operator_console', []), ('fleet_console', ['--fleet'])):

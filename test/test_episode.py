@@ -4,13 +4,13 @@ import pytest
 
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.executor import told_distance
-from remove_nav.core.loop import LoopConfig
 from remove_nav.core.language import Translator
+from remove_nav.core.loop import LoopConfig
+from remove_nav.core.monitor import MonitorConfig
 from remove_nav.core.policy import EnsemblePolicy
 from remove_nav.runners.episode import run_episode
-from remove_nav.core.monitor import MonitorConfig
 from remove_sim import HuskyWorld, load_scenario
-from remove_sim.operator import ScriptedOperator
+from remove_sim.husky_operator import ScriptedOperator
 
 pytestmark = pytest.mark.slow
 
@@ -75,7 +75,7 @@ def test_the_operator_speaks_words_the_translator_takes():
 
 
 def test_a_misjudged_answer_does_not_drive_it_into_the_tree(parts, monkeypatch):
-    from remove_sim import operator as operator_module
+    from remove_sim import husky_operator as operator_module
     policy, monitor, translator = parts
     # A person who misjudges the distance: the tree is 2 m ahead when it asks.
     monkeypatch.setattr(operator_module.ScriptedOperator, 'answer',

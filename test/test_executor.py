@@ -5,7 +5,7 @@ import math
 import pytest
 
 from remove_nav.core.actions import load_action_set
-from remove_nav.core.executor import (CANCELLED, FAILED, FINISHED, RUNNING, ExecutorConfig,
+from remove_nav.core.executor import (CANCELLED, ExecutorConfig, FAILED, FINISHED, RUNNING,
                                       StepError, StepExecutor)
 from remove_nav.core.settings import ConfigError
 

@@ -6,13 +6,12 @@ import json
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from std_msgs.msg import String
-
 from remove_nav.core import protocol
 from remove_nav.fleet import Fleet, help_namespaces, topic
 from remove_nav.nodes.language_feedback import LanguageFeedbackNode
 from remove_nav.nodes.operator_console import FleetConsoleNode
 from rosutil import executor_with, ros_context, spin_until
+from std_msgs.msg import String
 
 
 def _help(stamp, message='I am unsure'):

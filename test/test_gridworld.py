@@ -15,7 +15,7 @@ L = 10
 
 
 def _bfs_length(blocked, start, goal):
-    """An independent shortest-path length: breadth-first search."""
+    """Return the shortest-path length by an independent breadth-first search."""
     seen = {start: 0}
     queue = collections.deque([start])
     while queue:

@@ -13,9 +13,9 @@ from remove_nav.core.grid_policies import CnnConfig, CnnEnsembleConfig, CnnEnsem
     ForestConfig, McDropoutPolicy, RandomForestPolicy
 from remove_nav.core.language import Translator
 from remove_nav.core.uncertainty import auroc
+from remove_nav.runners.gridworld_episode import run_episodes
 from remove_nav.runners.gridworld_study import GRID_CHANGEPOINT
 from remove_sim import gridworld as gw
-from remove_nav.runners.gridworld_episode import run_episodes
 from remove_sim.gridworld_observations import Observer
 
 L = 10

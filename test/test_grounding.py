@@ -1,6 +1,8 @@
 """
-References grounded in the robot's view (issue 16): "drive through it", "go around the tree on
-the left", "keep going until you are past the crate".
+References grounded in the robot's view (issue 16).
+
+As in "drive through it", "go around the tree on the left", "keep going until you are past the
+crate".
 
 Three levels: the geometry on hand-made cost maps; the labelled grounding cases of
 ``test/data/instructions_grounding.yaml`` (scenario, seed and pose, checked against the
@@ -17,14 +19,14 @@ import sys
 import numpy as np
 import pytest
 
+from remove_nav.benchmarks.grounding import check_case, clearance, far_side, \
+    grounding_cases, poses_along, rear_along
 from remove_nav.core import husky
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.costmap import CostmapBuilder, CostmapConfig
 from remove_nav.core.language import Translator
 from remove_nav.core.language.grounding import Grounder, View
 from remove_nav.core.language.references import find_references
-from remove_nav.benchmarks.grounding import check_case, clearance, far_side, \
-    grounding_cases, poses_along, rear_along
 from remove_nav.runners.scene import view_at
 from remove_sim.scenario import load_scenario
 
@@ -38,7 +40,7 @@ def translator():
 
 
 def _view(points):
-    """A view with obstacle points (base_link, metres), marked and grown as a scan's."""
+    """Build a view with obstacle points (base_link, metres), marked and grown as a scan's."""
     builder = CostmapBuilder()
     return View(builder.obstacle_layer_from_points(np.asarray(points, float).reshape(-1, 2)),
                 builder.config)
@@ -49,7 +51,7 @@ def _wall(x, y0, y1):
 
 
 def _arc(cx, cy, radius):
-    """The near half of a trunk, as a LiDAR at the origin sees it."""
+    """Return the near half of a trunk, as a LiDAR at the origin sees it."""
     t = np.linspace(math.pi / 2, 3 * math.pi / 2, 40)
     return [(cx + radius * math.cos(a), cy + radius * math.sin(a)) for a in t]
 
@@ -225,6 +227,8 @@ def policy():
 
 def carry_out(scene, seed, pose, text, policy, translator):
     """
+    Ground ``text`` at ``pose`` and carry the steps out until the loop hands back to the policy.
+
     Place the robot, ground ``text`` in its view there, and let the RE-MOVE loop carry the
     steps out in the PyBullet world (the emergency stop guarding all but through-steps), at
     20 Hz with a 10 Hz LiDAR, until it hands back to the policy.

@@ -1,4 +1,6 @@
 """
+Moving on past what the person helped with, and moving on by itself when nobody answers.
+
 Moving on with the obstacle still in view: what the person helped with is left out of the
 policy's input, kept for the emergency stop unless the robot was driven through it, and a new
 obstacle is still seen; and the loop moves on by itself when nobody answers, if told to.
@@ -20,7 +22,7 @@ GOAL = (10.0, 0.0)
 
 
 def layer_with(*boxes, pose=(0.0, 0.0, 0.0)):
-    """An obstacle layer seen from ``pose`` with odom-frame boxes ``(x0, x1, y0, y1)``."""
+    """Build an obstacle layer seen from ``pose`` with odom-frame boxes ``(x0, x1, y0, y1)``."""
     centres = (np.arange(CFG.size_cells) + 0.5 - 0.5 * CFG.size_cells) * CFG.resolution
     x, y = np.meshgrid(centres, centres)          # [row, col] = [+y, +x]
     px, py, yaw = pose

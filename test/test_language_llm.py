@@ -26,7 +26,7 @@ from remove_nav.core.language import bundled_model_path, check_steps, LlmBackend
 UNKNOWN_TO_PARSER = 'go left xyzzy'
 HANG_GUARD_S = 30.0
 
-FAKE_WORKER = textwrap.dedent('''
+FAKE_WORKER = textwrap.dedent("""
     import json, os, signal, sys, time
     mode, state = sys.argv[1], sys.argv[2]
 
@@ -77,7 +77,7 @@ FAKE_WORKER = textwrap.dedent('''
             continue
         send({'type': 'reply', 'id': request['id'], 'content': json.dumps(plan),
               'finish_reason': 'stop'})
-''')
+""")
 
 
 @pytest.fixture(scope='module')

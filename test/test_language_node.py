@@ -5,10 +5,9 @@ import json
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from std_msgs.msg import String
-
 from remove_nav.nodes.language_feedback import LanguageFeedbackNode
 from rosutil import executor_with, ros_context, spin_until
+from std_msgs.msg import String
 
 pytestmark = pytest.mark.ros
 
@@ -136,7 +135,7 @@ def test_resume_hands_control_back(graph):
 
 
 def _costmap_with_a_wall(stamp_s):
-    """A remove/costmap as the costmap_builder publishes it: a wall 1.5 m ahead."""
+    """Build a remove/costmap as the costmap_builder publishes it: a wall 1.5 m ahead."""
     import numpy as np
     from remove_nav import conversions
     from remove_nav.core.costmap import (CostmapBuilder, costmap_to_occupancy_values,

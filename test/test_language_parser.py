@@ -9,15 +9,14 @@ import dataclasses
 import json
 import random
 
-import pytest
-import yaml
-
 from conftest import REPO
+import pytest
 from remove_nav.core.actions import ActionSet, load_action_set
 from remove_nav.core.language import check_steps, describe, InstructionParser, LlmReply, \
     plan_grammar, screen, Translation, Translator, TranslatorSettings
 from remove_nav.core.language.translator import STATUSES
 from remove_nav.core.settings import ConfigError
+import yaml
 
 DATA = REPO / 'test' / 'data'
 LONG_TEXT = ('go forward 1 m then turn left ' * 200)[:5000]
@@ -141,7 +140,7 @@ def test_cli_example_shape(translators):
 def test_rejected_json_carries_the_error(translators):
     got = translators['grid'].translate('fly up').to_json_dict()
     assert got['status'] == 'rejected' and got['steps'] == []
-    assert "I cannot fly" in got['error'] and 'up, right, down and left' in got['error']
+    assert 'I cannot fly' in got['error'] and 'up, right, down and left' in got['error']
 
 
 @pytest.mark.parametrize('text, steps', [

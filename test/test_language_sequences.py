@@ -1,6 +1,8 @@
 """
-Sequences as people say them (alternately, each, respectively, "as many times as", "the same
-again", and their misspellings), and hedged amounts next to an obstacle's name.
+Sequences as people say them, and hedged amounts next to an obstacle's name.
+
+The sequences: alternately, each, respectively, "as many times as", "the same again", and their
+misspellings.
 
 Accuracy on ``test/data/instructions_grid_sequences.yaml`` and
 ``test/data/instructions_scene_hedges.yaml`` is asserted with the parser alone (no language
@@ -9,12 +11,11 @@ model); the cases marked ``reject`` must all be refused.
 
 import json
 
-import pytest
-import yaml
-
 from conftest import REPO
+import pytest
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.language import InstructionParser, LlmReply, Translator
+import yaml
 
 DATA = REPO / 'test' / 'data'
 PAPER = ('go up and right alternately four times each, then go left the same number of times '

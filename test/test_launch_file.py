@@ -10,13 +10,12 @@ broken launch file cannot pass it.
 
 import ast
 
+from conftest import REPO
 import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 import yaml
-
-from conftest import REPO
 
 LAUNCH_FILE = REPO / 'launch' / 'remove_nav.launch.py'
 PACKAGE = 'remove_nav'
@@ -293,7 +292,7 @@ def _defaults(source):
 
 
 def _conditions_over(source, executable):
-    """The conditions (as source) of the Node starting ``executable`` and of its groups."""
+    """Return the conditions (as source) of the Node starting ``executable`` and of its groups."""
     def walk(node, conditions):
         if isinstance(node, ast.Call):
             keywords = {k.arg: k.value for k in node.keywords}

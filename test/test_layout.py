@@ -47,7 +47,7 @@ def _module_name(path, root):
 
 
 def _modules(root, packages=PACKAGES):
-    """``{module name: path}`` of every Python file of the packages under ``root``."""
+    """Return ``{module name: path}`` of every Python file of the packages under ``root``."""
     return {_module_name(p, root): p for package in packages
             for p in sorted((root / package).rglob('*.py'))}
 
@@ -69,7 +69,11 @@ def ros_imports(root=REPO):
 
 
 def dependency_graph(root=REPO):
-    """``{module: {project modules it imports}}`` (a package import counts as its __init__)."""
+    """
+    Return ``{module: {project modules it imports}}``.
+
+    A package import counts as its __init__.
+    """
     modules = _modules(root)
     graph = {}
     for name, path in modules.items():
@@ -115,7 +119,7 @@ def import_cycles(root=REPO):
 
 
 def outward_core_imports(root=REPO):
-    """Imports in ``remove_nav/core`` of project modules outside core (the root too)."""
+    """List the imports in ``remove_nav/core`` of project modules outside core (the root too)."""
     modules = _modules(root)
     out = []
     for name, path in modules.items():
@@ -158,7 +162,7 @@ COMMANDS = 'remove_nav.commands'
 
 
 def _layer(module):
-    """The index in :data:`LAYERS` of a project module (the longest matching prefix)."""
+    """Return the index in :data:`LAYERS` of a project module (the longest matching prefix)."""
     best = None
     for rank, (_, prefixes) in enumerate(LAYERS):
         for prefix in prefixes:
@@ -169,7 +173,7 @@ def _layer(module):
 
 
 def upward_imports(root=REPO):
-    """Imports of a module of a higher layer than the importer's."""
+    """List the imports of a module of a higher layer than the importer's."""
     modules = _modules(root)
     out = []
     for name, path in modules.items():
@@ -184,7 +188,7 @@ def upward_imports(root=REPO):
 
 
 def command_imports(root=REPO):
-    """Imports of a command module by anything but the entry point (and cli's own dispatch)."""
+    """List the imports of a command module by anything but the entry point and cli's dispatch."""
     modules = _modules(root)
     out = []
     for name, path in modules.items():
@@ -315,7 +319,7 @@ def test_the_rules_catch_what_they_forbid(tmp_path):
 
 
 # Runs in a fresh interpreter where importing rclpy (or any ROS message package) fails.
-_WITHOUT_ROS = r'''
+_WITHOUT_ROS = r"""
 import importlib.abc, sys
 
 class NoRos(importlib.abc.MetaPathFinder):
@@ -343,7 +347,7 @@ log, times = remove_nav.runners.replay.replay_bag(bag, goal=goal)
 assert times, 'the replay asked for help before the tree'
 assert not any(m.split('.')[0] == 'rclpy' for m in sys.modules)
 print('ok', len(record['helps']), len(times))
-'''
+"""
 
 
 def test_benchmarks_episode_and_replay_run_without_rclpy(tmp_path):

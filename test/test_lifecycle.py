@@ -1,6 +1,8 @@
 """
-Stopping as a Husky owner expects, every node its own process: zero velocity goes out before
-the policy exits on SIGINT or SIGTERM, and whole graphs exit within 2 s whatever the order.
+Stopping as a Husky owner expects, every node its own process.
+
+Zero velocity goes out before the policy exits on SIGINT or SIGTERM, and whole graphs exit
+within 2 s whatever the order.
 """
 
 import signal
@@ -15,7 +17,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 
 from remove_nav import conversions
-from remove_nav.core.costmap import (CostmapBuilder, CostmapConfig, costmap_to_occupancy_values,
+from remove_nav.core.costmap import (costmap_to_occupancy_values, CostmapBuilder, CostmapConfig,
                                      map_origin)
 from rosutil import executor_with, ros_context, spin_until
 from test_end_to_end import graph, start

@@ -1,6 +1,8 @@
 """
-The RE-MOVE loop and the monitor's decisions in core, with no DDS: every transition, the
-latching stop, cancel and resume, the order of the triggers within a tick, and the hold-off.
+The RE-MOVE loop and the monitor's decisions in core, with no DDS.
+
+Every transition, the latching stop, cancel and resume, the order of the triggers within a
+tick, and the hold-off.
 
 The embodiment is the real one: the shipped ensemble on robot-centric obstacle layers.
 """
@@ -12,11 +14,11 @@ import numpy as np
 import pytest
 
 from remove_nav.core.executor import StepError
-from remove_nav.core.loop import HuskyEmbodiment, LoopConfig, RemoveLoop
+from remove_nav.core.loop import ControlPeriod, HuskyEmbodiment, LoopConfig, RemoveLoop
 from remove_nav.core.monitor import HelpMonitor
 from remove_nav.core.policy import EnsemblePolicy
-from remove_nav.core.protocol import (EMERGENCY_STOP, Mode, NO_PROGRESS, ORIGIN_POLICY,
-                                      UNCERTAINTY_ROSE)
+from remove_nav.core.protocol import (action_sequence, EMERGENCY_STOP, Mode, NO_PROGRESS,
+                                      ORIGIN_POLICY, UNCERTAINTY_ROSE)
 
 GOAL = (10.0, 0.0)
 START = (0.0, 0.0, 0.0)
@@ -29,8 +31,10 @@ def policy():
 
 class Headstrong:
     """
-    The shipped ensemble, except that it always picks ``forward``: the fault the emergency
-    stop exists for (the real one turns away from what it sees this close).
+    The shipped ensemble, except that it always picks ``forward``.
+
+    That is the fault the emergency stop exists for (the real one turns away from what it sees
+    this close).
     """
 
     def __init__(self, policy):
@@ -55,7 +59,7 @@ def free(cfg):
 
 
 def wall_ahead(cfg, x=0.65):
-    """An obstacle layer with a wall ``x`` metres ahead of base_link, across the path."""
+    """Return an obstacle layer with a wall ``x`` metres ahead of base_link, across the path."""
     layer = free(cfg)
     centres = (np.arange(cfg.size_cells) + 0.5 - 0.5 * cfg.size_cells) * cfg.resolution
     col = int(np.argmin(np.abs(centres - x)))
@@ -293,7 +297,7 @@ def test_stopped_it_says_zero_a_few_times_then_nothing(policy):
 
 
 def wall_at(cfg, pose, x_world=1.3):
-    """A wall across the way at ``x_world`` in odom, as seen from ``pose`` (heading 0)."""
+    """Return a wall across the way at ``x_world`` in odom, as seen from ``pose`` (heading 0)."""
     return wall_ahead(cfg, x=x_world - pose[0])
 
 
@@ -336,3 +340,56 @@ def test_an_empty_sequence_is_refused_and_a_waiting_robot_keeps_waiting(policy):
     with pytest.raises(StepError, match='no steps'):
         loop.on_sequence([], 1.0)
     assert loop.mode == Mode.WAITING_FOR_HELP
+
+
+def test_an_action_sequence_is_taken_the_same_way_by_every_runner(policy):
+    loop, cfg = navigating(policy)
+    loop.on_help_request({'reason': UNCERTAINTY_ROSE, 'origin': 'monitor'}, 1.0)
+    taken = loop.take_sequence(action_sequence(1.0, 'execute', [
+        {'action': 'forward', 'amount': 1.0}], instruction='go 1 m'), 1.0)
+    assert taken.transition.mode == Mode.EXECUTING_FEEDBACK and not taken.stop_now
+    stop = loop.take_sequence(action_sequence(1.1, 'stop'), 1.1)
+    assert stop.stop_now and stop.transition.mode == Mode.WAITING_FOR_HELP
+    assert loop.take_sequence(action_sequence(1.2, 'resume'), 1.2).transition.mode == \
+        Mode.NAVIGATING
+    with pytest.raises(StepError, match='unknown command'):
+        loop.take_sequence({'command': 'jump'}, 1.3)
+    assert loop.mode == Mode.NAVIGATING
+
+
+class Unsure:
+    """The shipped ensemble, with its epistemic uncertainty jumping after ``calm`` decisions."""
+
+    def __init__(self, policy, calm=100):
+        self.policy, self.calm, self.count = policy, calm, 0
+        self.action_set, self.manifest = policy.action_set, policy.manifest
+        self.rng = np.random.default_rng(0)
+
+    def featurize(self, grid, distance):
+        return self.policy.featurize(grid, distance)
+
+    def act(self, features):
+        self.count += 1
+        level = 0.008 if self.count <= self.calm else 1.0
+        return dataclasses.replace(self.policy.act(features),
+                                   epistemic=level * float(np.exp(self.rng.normal(0, 0.1))))
+
+
+def test_a_control_period_ticks_then_the_monitor_asks_and_the_loop_waits(policy):
+    loop, cfg = navigating(Unsure(policy))
+    changes = []
+    period = ControlPeriod(loop, HelpMonitor(), changes.append)
+    asked, t = None, 1.0
+    for _ in range(200):
+        t += 0.05
+        ran = period.run(t, START, t, free(cfg), t)
+        if ran.asked:
+            asked = ran
+            break
+    assert asked is not None and asked.request['origin'] == 'monitor'
+    assert asked.request['pose'] == {'x': 0.0, 'y': 0.0, 'yaw': 0.0}
+    # This tick's command was decided before the request: it acts from the next tick on.
+    assert asked.tick.mode == Mode.NAVIGATING and loop.mode == Mode.WAITING_FOR_HELP
+    assert changes[-1].mode == Mode.WAITING_FOR_HELP and not period.monitor.listening
+    held = period.run(t + 0.05, START, t + 0.05, free(cfg), t + 0.05)
+    assert still(held.tick) and held.update is None and not held.asked

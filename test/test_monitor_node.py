@@ -7,11 +7,10 @@ import numpy as np
 import pytest
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
-from std_msgs.msg import String
-
 from remove_nav import conversions
 from remove_nav.nodes.uncertainty_monitor import UncertaintyMonitorNode
 from rosutil import executor_with, ros_context, spin_until
+from std_msgs.msg import String
 
 pytestmark = pytest.mark.ros
 
@@ -85,7 +84,7 @@ def test_a_jump_raises_one_help_request_with_the_schema(graph):
 
 
 def ask_and_move_on(monitor, policy, executor):
-    """An obstacle makes it ask; the operator's steps are carried out; the policy moves on."""
+    """Make it ask with an obstacle, carry out the operator's steps, and let the policy move on."""
     policy.state('NAVIGATING')
     spin_until(executor, lambda: monitor.mode == 'NAVIGATING')
     feed(executor, policy, np.concatenate([free_stream(60), np.full(6, 1.3)]))

@@ -8,10 +8,9 @@ import time
 
 import pytest
 from rclpy.node import Node
-from std_msgs.msg import String
-
 from remove_nav.nodes.operator_console import render
 from rosutil import executor_with, ros_context, spin_until
+from std_msgs.msg import String
 
 pytestmark = pytest.mark.ros
 

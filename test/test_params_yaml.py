@@ -2,11 +2,10 @@
 
 import importlib
 
-import pytest
-import yaml
-
 from conftest import REPO
+import pytest
 from remove_nav.core.settings import ConfigError, flat_fields
+import yaml
 
 # node name -> (module, settings class); a node added to setup.py must be listed here.
 NODE_SETTINGS = {

@@ -1,8 +1,9 @@
 """
-One loop, three runners: the same scenario and seed through the ROS graph in lockstep, through
-the in-process runner of the benchmarks and through the offline replay of the graph's bag give
-the same help requests, for the same reasons, with the same outcome; and lockstep is
-deterministic.
+One loop, three runners: the ROS graph, the benchmarks' runner and the bag replay agree.
+
+The same scenario and seed through the ROS graph in lockstep, through the in-process runner of
+the benchmarks and through the offline replay of the graph's bag give the same help requests,
+for the same reasons, with the same outcome; and lockstep is deterministic.
 """
 
 import json

@@ -1,6 +1,8 @@
 """
-The ensemble policy on a toy version of the real task: cost maps from the real builder, an
-expert that turns toward the goal, novel obstacles only at test time.
+The ensemble policy on a toy version of the real task.
+
+Cost maps from the real builder, an expert that turns toward the goal, novel obstacles only at
+test time.
 """
 
 import contextlib
@@ -11,8 +13,6 @@ import pickle
 
 import numpy as np
 import pytest
-import torch
-
 from remove_nav import __version__
 from remove_nav.core import checkpoint, policy as policy_module
 from remove_nav.core.actions import load_action_set
@@ -22,6 +22,7 @@ from remove_nav.core.policy import EnsemblePolicy, PolicyConfig, PolicyFileError
 from remove_nav.core.settings import ConfigError
 from remove_nav.core.training import calibration_summary, train_policy
 from remove_nav.core.uncertainty import decompose
+import torch
 
 try:
     from threadpoolctl import threadpool_limits
@@ -73,7 +74,7 @@ def expert(bearing, rng, ambiguous_behind=False):
 
 
 def demonstrations(builder, rng, n, obstacle=False, ambiguous_behind=False, bearings=None):
-    """``(maps (n, L, L), goal distances (n,), action names (n,), bearings (n,))``."""
+    """Return ``(maps (n, L, L), goal distances (n,), action names (n,), bearings (n,))``."""
     maps, distances, actions = [], [], []
     if bearings is None:
         bearings = rng.uniform(-math.pi, math.pi, size=n)
@@ -355,7 +356,8 @@ def test_each_member_trains_as_if_alone(builder, husky):
     # sample, same initial weights, same updates, so adding members never changes the others.
     rng = np.random.default_rng(8)
     maps, distances, actions, _ = demonstrations(builder, rng, 200)
-    common = dict(components=4, hidden_width=8, epochs=3, batch_size=64, val_fraction=0.0)
+    common = {'components': 4, 'hidden_width': 8, 'epochs': 3, 'batch_size': 64,
+              'val_fraction': 0.0}
     ensemble, _ = train_policy(maps, distances, actions, husky,
                                PolicyConfig(members=3, seed=10, **common))
     alone, _ = train_policy(maps, distances, actions, husky,

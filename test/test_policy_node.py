@@ -11,11 +11,9 @@ import numpy as np
 import pytest
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
-from std_msgs.msg import String
-
 from remove_nav import conversions
 from remove_nav.core.actions import load_action_set
-from remove_nav.core.costmap import (CostmapConfig, costmap_to_occupancy_values, map_origin,
+from remove_nav.core.costmap import (costmap_to_occupancy_values, CostmapConfig, map_origin,
                                      point_to_cell)
 from remove_nav.core.policy import PolicyConfig
 from remove_nav.core.safety import obstacle_in_path, velocity_limit
@@ -24,6 +22,7 @@ from remove_nav.nodes.policy import PolicyNode
 from remove_sim import load_scenario
 from remove_sim.demonstrations import collect
 from rosutil import executor_with, ros_context, spin_until
+from std_msgs.msg import String
 
 pytestmark = pytest.mark.ros
 CFG = CostmapConfig()
@@ -31,7 +30,7 @@ CFG = CostmapConfig()
 
 @pytest.fixture(scope='module')
 def small_policy():
-    """A small ensemble trained for real on a few expert episodes: it drives toward goals."""
+    """Train a small ensemble for real on a few expert episodes: it drives toward goals."""
     husky = load_action_set('husky')
     demos = collect(load_scenario('train'), husky, episodes=6, seed=3)
     policy, _ = train_policy(
@@ -253,6 +252,8 @@ def test_the_rviz_config_shows_the_stack_s_topics():
 
 def test_the_tick_of_a_scan_s_instant_acts_on_that_scan_s_map(small_policy):
     """
+    Check that the command of a scan's instant already answers that scan's cost map.
+
     As on a Husky in sim time: /clock, then (a few ms later) the cost map of the scan taken at
     that instant. The command of that instant must already answer the new map: an obstacle
     that appears in it stops the robot at its own stamp, not a control period later.

@@ -1,6 +1,7 @@
 """
-The protocol's decoder, which every node, console and reader uses on what anyone on the DDS
-domain may publish: it says why in words and raises nothing but ValueError.
+The protocol's decoder: it says why in words and raises nothing but ValueError.
+
+Every node, console and reader decodes with it what anyone on the DDS domain may publish.
 """
 
 import json

@@ -1,7 +1,7 @@
 """`nodes.Readers`: the newest message of a topic, read when a node needs it, not on each one."""
 
-import pytest
 from nav_msgs.msg import Odometry
+import pytest
 from rclpy.node import Node
 
 from remove_nav import conversions

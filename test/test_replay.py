@@ -3,18 +3,17 @@
 import math
 import sqlite3
 
+from bagutil import odom_msg, T, TYPESTORE, write_drive_bag
 import numpy as np
 import pytest
-from rosbags.rosbag2 import StoragePlugin, Writer
-
-from bagutil import odom_msg, T, TYPESTORE, write_drive_bag
 from remove_nav.bags.reading import BagError
-from remove_nav.core.policy import EnsemblePolicy
-from remove_nav.commands.replay import main as replay_main
-from remove_nav.runners.replay import replay_bag, ReplaySettings
 from remove_nav.bags.runlog import EXECUTING_FEEDBACK, WAITING_FOR_HELP
+from remove_nav.commands.replay import main as replay_main
+from remove_nav.core.policy import EnsemblePolicy
+from remove_nav.runners.replay import replay_bag, ReplaySettings
 from remove_sim import HuskyWorld, load_scenario
 from remove_sim.expert import GoalSeeker
+from rosbags.rosbag2 import StoragePlugin, Writer
 from test_report import write_live_bag
 
 TREE_X, TREE_RADIUS = 7.0, 0.5
@@ -70,7 +69,7 @@ def test_mcap_replays_the_same(tmp_path, drive_bag, drive_replay, policy):
 
 def write_foreign_bag(path, seconds=8.0, wall_offset_s=1.7e9):
     """
-    A drive toward the tree as another robot records it.
+    Write a drive toward the tree as another robot records it.
 
     The scan is on ``front_laser/scan``, starts at angle 0 instead of -pi, alternates between
     720 and 480 beams, and reports nothing beyond 12 m; a diagnostics topic of a custom type

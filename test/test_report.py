@@ -3,16 +3,15 @@
 import json
 import math
 
+from bagutil import _header, odom_msg, T, TYPESTORE
 import numpy as np
 import pytest
-from rosbags.rosbag2 import StoragePlugin, Writer
-
-from bagutil import _header, odom_msg, T, TYPESTORE
 from remove_nav.bags.reading import BagError, REMOVE_TOPICS
-from remove_nav.core.costmap import CostmapConfig, costmap_to_occupancy_values
 from remove_nav.bags.report import format_steps, write_report
 from remove_nav.bags.runlog import (EXECUTING_FEEDBACK, GOAL_REACHED, NAVIGATING, RunLog,
-                               WAITING_FOR_HELP)
+                                    WAITING_FOR_HELP)
+from remove_nav.core.costmap import costmap_to_occupancy_values, CostmapConfig
+from rosbags.rosbag2 import StoragePlugin, Writer
 
 TREE = (7.0, 0.0, 0.5)
 INSTRUCTION = 'go around the tree on the left: turn left 45 degrees, then forward 3 m'
@@ -22,7 +21,7 @@ HELP_AT = 3.5
 
 
 def _path(t):
-    """A scripted run of the tree scenario: (x, y, yaw, mode) at sim time t [s]."""
+    """Return (x, y, yaw, mode) at sim time t [s] of a scripted run of the tree scenario."""
     if t < 0.2:
         return 0.0, 0.0, 0.0, 'IDLE'
     if t < HELP_AT:

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from remove_nav.commands.train import calibrate
 from remove_nav.core.costmap import CostmapConfig
 from remove_nav.core.policy import EnsemblePolicy
-from remove_nav.commands.train import calibrate
 from remove_nav.runners.episode import free_driving_success
 
 pytestmark = pytest.mark.slow

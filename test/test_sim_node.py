@@ -8,14 +8,13 @@ import numpy as np
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import LaserScan
-from std_msgs.msg import String
-
+from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile
 from remove_nav import conversions
 from remove_sim.sim_node import HuskySimNode
+from rosgraph_msgs.msg import Clock
 from rosutil import executor_with, ros_context, spin_until
+from sensor_msgs.msg import LaserScan
+from std_msgs.msg import String
 
 pytestmark = pytest.mark.ros
 

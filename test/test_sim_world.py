@@ -4,10 +4,9 @@ import math
 
 import numpy as np
 import pytest
-import yaml
-
 from remove_sim import HuskyWorld, load_scenario, ScenarioError
 from remove_sim.scenario import LidarSpec
+import yaml
 
 LIDAR = {'beams': 720, 'fov_deg': 360, 'range_min': 0.1, 'range_max': 30.0, 'height': 0.5,
          'rate_hz': 10, 'noise_std': 0.0}

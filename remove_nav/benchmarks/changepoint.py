@@ -14,11 +14,11 @@ import time
 import tracemalloc
 
 import numpy as np
-from tqdm import tqdm
-
 from remove_nav.benchmarks import write_json
-from remove_nav.core.changepoint import ChangepointConfig, OnlineChangepointDetector
+from remove_nav.core.changepoint import ChangepointConfig
 from remove_nav.core.loop import CONTROL_HZ
+from remove_nav.core.monitor import HelpDetector
+from tqdm import tqdm
 
 TARGET_US = 100.0
 CONTROL_PERIOD_S = 1.0 / CONTROL_HZ
@@ -42,13 +42,14 @@ def synthetic_stream(n, seed=0):
     return x, starts
 
 
-def state_bytes(detector) -> int:
+def state_bytes(asking: HelpDetector) -> int:
     """
     Size of the detector's state [bytes].
 
     The buffers of its arrays plus its other attributes (shallow), leaving out the last result
-    it keeps for rejected samples (at most cap floats).
+    it keeps for rejected samples (at most cap floats); the rule to ask holds a few numbers.
     """
+    detector = asking.detector
     total = sys.getsizeof(detector) + sys.getsizeof(vars(detector))
     for name, value in vars(detector).items():
         if isinstance(value, np.ndarray):
@@ -67,7 +68,7 @@ def _feed(detector, values, helps, offset=0):
 
 def _time_cap(cap, updates, seed):
     window = min(ChangepointConfig().window, cap - 1)
-    detector = OnlineChangepointDetector(cap=cap, window=window)
+    detector = HelpDetector(cap=cap, window=window)
     stream, _ = synthetic_stream(updates, seed)
     times = []
     for start in range(0, updates, BATCH):
@@ -80,7 +81,9 @@ def _time_cap(cap, updates, seed):
 
 def run(argv=None) -> dict:
     """
-    Time :meth:`OnlineChangepointDetector.update` over many updates and check its memory.
+    Time :meth:`HelpDetector.update` over many updates and check its memory.
+
+    That is what the monitor runs per sample: the detector's posterior and the rule to ask.
 
     :param argv: command-line arguments (None: ``sys.argv[1:]``).
     :return: the figures printed, as a dict (also written with ``--json``).
@@ -105,7 +108,7 @@ def run(argv=None) -> dict:
         parser.error(f'--caps must be comma-separated integers, got {args.caps!r}')
 
     config = ChangepointConfig()
-    detector = OnlineChangepointDetector(config)
+    detector = HelpDetector(config)
     stream, starts = synthetic_stream(args.updates, args.seed)
     helps = []
     batch_us = []

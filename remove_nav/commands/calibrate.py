@@ -1,11 +1,11 @@
 """
-``remove-nav calibrate``: the uncertainty monitor's settings for a policy, from held-out
-obstacle-free driving.
+``remove-nav calibrate``: the uncertainty monitor's settings for a policy.
 
-The policy drives seeded obstacle-free episodes (random goals up to 20 m). Half of the runs set
-the detector's baseline (the obstacle-free level and noise of the epistemic stream) and its
-threshold (the lowest at which the false-request rate's upper confidence bound meets the
-target); the other half count the false requests the calibrated detector would have made.
+They come from held-out obstacle-free driving: the policy drives seeded obstacle-free episodes
+(random goals up to 20 m). Half of the runs set the detector's baseline (the obstacle-free level
+and noise of the epistemic stream) and its threshold (the lowest at which the false-request
+rate's upper confidence bound meets the target); the other half count the false requests the
+calibrated detector would have made.
 """
 
 import argparse
@@ -30,12 +30,13 @@ def main(argv=None) -> int:
                              'default 2e-4: one per 250 s at 20 Hz)')
     parser.add_argument('--eps-min', type=float, default=CALIBRATED.eps_min,
                         help='absolute noise floor of the log transform [nats] (default '
-                             f'{CALIBRATED.eps_min:g}, the shipped calibration\'s: with 0.05 '
-                             'or 0.1 no threshold kept the shipped policy\'s runs quiet)')
+                             f"{CALIBRATED.eps_min:g}, the shipped calibration's: with 0.05 "
+                             "or 0.1 no threshold kept the shipped policy's runs quiet)")
     args = parser.parse_args(argv)
     from tqdm import tqdm
-    from remove_nav.core.changepoint import ChangepointConfig, OnlineChangepointDetector
+    from remove_nav.core.changepoint import ChangepointConfig
     from remove_nav.core.changepoint_calibration import baseline_from, calibrate
+    from remove_nav.core.monitor import HelpDetector
     from remove_nav.core.policy import EnsemblePolicy
     from remove_nav.core.settings import ConfigError
     from remove_sim import HuskyWorld, load_scenario
@@ -58,7 +59,7 @@ def main(argv=None) -> int:
     # The calibration gives the lowest safe threshold; 0.8 is kept when it is higher, so
     # unseen data has a margin.
     config = dataclasses.replace(config, threshold=max(threshold, 0.8))
-    false = sum(sum(OnlineChangepointDetector(config).update(x).help for x in e.epistemic)
+    false = sum(sum(HelpDetector(config).update(x).help for x in e.epistemic)
                 for e in held)
     metres = sum(e.path_length for e in held)
     samples = sum(len(e.epistemic) for e in held)

@@ -1,6 +1,7 @@
 """
-Discrete action sets (``config/actions/*.yaml``): the vocabulary shared by the policy, the
-language translator and the step executor.
+Discrete action sets (``config/actions/*.yaml``).
+
+They are the vocabulary shared by the policy, the language translator and the step executor.
 """
 
 import dataclasses
@@ -8,10 +9,9 @@ import math
 import pathlib
 from typing import Mapping, Optional, Tuple
 
-import yaml
-
 from remove_nav.core.paths import config_dir
 from remove_nav.core.settings import ConfigError
+import yaml
 
 UNITS = ('m', 'deg', 's', 'cells')
 
@@ -78,7 +78,7 @@ class ActionSet:
         return self.names.index(name)
 
     def velocities(self):
-        """``(A, 2)`` list of ``(v, omega)`` per action, in action order."""
+        """Return the ``(A, 2)`` list of ``(v, omega)`` per action, in action order."""
         return [(a.v, a.omega) for a in self.actions]
 
     def to_mapping(self) -> dict:

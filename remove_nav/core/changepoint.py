@@ -65,9 +65,8 @@ import math
 from typing import Optional, Tuple
 
 import numpy as np
+from remove_nav.core.settings import ConfigError, setting, Settings
 from scipy.special import gammaln, ndtri
-
-from remove_nav.core.settings import ConfigError, Settings, setting
 
 MAD_TO_SIGMA = 1.4826
 TINY_LEVEL = 1e-12
@@ -180,7 +179,8 @@ class ChangepointResult:
     :param changepoint_probability: posterior mass on a changepoint within the last
         ``window`` samples, ``P(r_t < window)``; the run that began at the start or at the last
         reset is not a changepoint and never counts.
-    :param help: True on the one sample at which help is requested.
+    :param help: True on the one sample at which help is requested. The detector never sets
+        it: the decision is the monitor's (:class:`~remove_nav.core.monitor.HelpDetector`).
     :param run_length_posterior: ``(min(n, cap),)`` float64, ``P(r_t = r)`` for ``r = 0, 1,
         ...``, with n the samples since the start or the last reset; the last bin of a full
         array holds ``P(r_t >= cap - 1)``. Read-only.
@@ -191,6 +191,9 @@ class ChangepointResult:
         changepoint (a geometric mean: the median for log-normal noise), original units.
     :param mean_after: the same for the regime since that changepoint, original units.
     :param ratio: ``(mean_after + eps) / (mean_before + eps)``, compared with ``factor``.
+    :param log_ratio: ``log(ratio)``, as computed (the comparison is made in logs).
+    :param decisive: True when the sample can decide: a changepoint is possible (the posterior
+        has a recent run) and it is neither warm-up nor a sample left out after a reset.
     :param rejected: True when the sample was not finite; the state is untouched.
     :param warming_up: True for the first ``warmup`` samples, which set the prior and make no
         decision; the last of them carries the posterior of all of them.
@@ -198,7 +201,7 @@ class ChangepointResult:
 
     index: int
     changepoint_probability: float
-    help: bool
+    help: bool  # noqa: A003 - the result's public field, read as ``update(x).help``
     run_length_posterior: np.ndarray = dataclasses.field(compare=False)
     run_length: int
     changepoint_index: Optional[int] = None
@@ -207,6 +210,8 @@ class ChangepointResult:
     ratio: Optional[float] = None
     rejected: bool = False
     warming_up: bool = False
+    log_ratio: Optional[float] = None
+    decisive: bool = False
 
 
 def configured(config, overrides) -> ChangepointConfig:
@@ -264,7 +269,7 @@ def _student_t_terms(prior: NormalGammaPrior, n):
 
 class OnlineChangepointDetector:
     """
-    Bayesian online changepoint detector with the help decision of RE-MOVE.
+    Bayesian online changepoint detector: the run-length posterior of the epistemic stream.
 
     Model: Adams & MacKay 2007 (the run-length recursion of eq. 3 and Algorithm 1, with a
     constant hazard ``H``) on ``y = log(x + eps)``, with a Normal-Gamma prior set after a
@@ -278,13 +283,10 @@ class OnlineChangepointDetector:
     in a ring indexed by the sample each run began at, so an update moves no data: O(cap) time,
     constant memory, no allocation but the result.
 
-    Decision: a sample meets the condition when ``changepoint_probability >= threshold`` and
-    the regime since the most probable recent changepoint rose by ``factor``:
-    ``mean_after + eps >= factor * (mean_before + eps)``, so a decrease never does. Help is
-    requested on the sample at which the condition has held for ``debounce`` consecutive
-    samples, at most once per changepoint (another request needs a changepoint at least
-    ``window`` samples later). Never during warm-up, nor for ``hold_off`` samples after
-    :meth:`reset`.
+    Each result carries what the decision to ask needs (the changepoint probability within
+    ``window`` samples, the most probable recent changepoint, the regimes' means before and
+    after it); the decision itself (threshold, factor, debounce, hold-off) is the monitor's:
+    :class:`~remove_nav.core.monitor.HelpDetector`.
 
     :param config: a :class:`ChangepointConfig`, None for the defaults.
     :param overrides: keyword settings replacing those of ``config``.
@@ -296,7 +298,6 @@ class OnlineChangepointDetector:
         cap = cfg.cap
         self._log_h = math.log(cfg.hazard)
         self._log_1mh = math.log1p(-cfg.hazard)
-        self._log_factor = math.log(cfg.factor)
         self._log_post = np.full(cap, -np.inf)
         self._mu = np.zeros(cap)
         self._beta = np.ones(cap)
@@ -342,15 +343,13 @@ class OnlineChangepointDetector:
         quantiles = ndtri((np.arange(n) + 0.5) / n)
         order = (np.arange(n) * 7919) % n if math.gcd(n, 7919) == 1 else np.arange(n)
         for i, q in enumerate(quantiles[order]):
-            self._step(self._prior.mu + scale * float(q), i - n, decide=False)
+            self._step(self._prior.mu + scale * float(q), i - n, decisive=False)
 
     def _begin(self):
         self._n = 0
         self._n_warm = 0
-        self._streak = 0
-        self._hold = 0
-        self._prime_after_hold = False
-        self._last_help_cp = None
+        self._skip = 0
+        self._prime_after_skip = False
         self._log_evidence = 0.0
 
     @property
@@ -368,50 +367,42 @@ class OnlineChangepointDetector:
         return self._prior is None
 
     @property
-    def hold_off_remaining(self) -> int:
-        """Number of samples before help may be requested again after :meth:`reset`."""
-        return self._hold
-
-    @property
     def log_evidence(self) -> float:
         """``log p(y)`` of the samples since the start or last reset (exact below the cap)."""
         return self._log_evidence
 
-    def reset(self, hold_off: bool = True):
+    def reset(self, skip: int = 0):
         """
         Start a new regime: call it when feedback has been executed and the robot moves on.
 
         The run-length posterior and the regime statistics are forgotten; the log offset and
         the prior learned in the warm-up are kept (a reset during the first warm-up restarts
-        it). With ``hold_off``, no help is requested for the next ``config.hold_off`` samples,
-        so the obstacle just handled does not trigger again at once.
+        it).
 
-        With a calibrated ``baseline`` the detector starts from that regime again, after the
-        hold-off: the samples of the hold-off are skipped, and a level still high when it ends
-        is a rise from the obstacle-free regime, so the robot asks again rather than drive on
-        what it does not know (something new in view, or the operator's steps did not get it
-        past). Without a baseline the hold-off samples are modelled, and only a new rise after
-        it asks.
+        With a calibrated ``baseline`` the detector starts from that regime again, after
+        ``skip`` samples that are left out of the model (the monitor's hold-off): a level
+        still high when they end is a rise from the obstacle-free regime, so the robot asks
+        again rather than drive on what it does not know (something new in view, or the
+        operator's steps did not get it past). Without a baseline every sample is modelled,
+        ``skip`` is ignored, and only a new rise after the hold-off asks.
 
-        :param hold_off: False for a plain restart without the hold-off.
+        :param skip: samples to leave out before the regime starts again (baseline only).
         """
         self._begin()
         self._last = None
-        if hold_off:
-            self._hold = self.config.hold_off
         if self.config.baseline > 0:
-            if self._hold > 0:
-                self._prime_after_hold = True
+            if skip > 0:
+                self._skip, self._prime_after_skip = int(skip), True
             else:
                 self._prime()
 
     def update(self, x: float) -> ChangepointResult:
         """
-        Take one sample of epistemic uncertainty and decide whether to ask for help.
+        Take one sample of epistemic uncertainty: the posterior after it.
 
         :param x: epistemic uncertainty (mutual information) [nats], >= 0; negatives are
             clipped to 0. A NaN or infinite value is rejected: the result is the previous one
-            with ``rejected=True`` and ``help=False``, and the state is as if the sample never
+            with ``rejected=True`` (and not decisive), and the state is as if the sample never
             came.
         :return: the :class:`ChangepointResult` of this sample.
         """
@@ -422,25 +413,23 @@ class OnlineChangepointDetector:
                                          help=False, run_length_posterior=_frozen(np.zeros(0)),
                                          run_length=0, rejected=True,
                                          warming_up=self.warming_up)
-            return dataclasses.replace(self._last, help=False, rejected=True)
+            return dataclasses.replace(self._last, help=False, rejected=True, decisive=False)
         x = max(x, 0.0)
         index = self._count
         self._count += 1
-        if self._prime_after_hold:
-            if self._hold > 0:
-                self._hold -= 1
+        if self._prime_after_skip:
+            if self._skip > 0:
+                self._skip -= 1
                 self._last = ChangepointResult(index=index, changepoint_probability=0.0,
                                                help=False, run_length_posterior=_frozen(
                                                    np.zeros(0)), run_length=0)
                 return self._last
-            self._prime_after_hold = False
+            self._prime_after_skip = False
             self._prime()
         if self._prior is None:
             self._warm[self._n_warm] = x
             self._n_warm += 1
             if self._n_warm < self.config.warmup:
-                if self._hold > 0:
-                    self._hold -= 1
                 post = np.zeros(self._n_warm)
                 post[-1] = 1.0
                 self._last = ChangepointResult(
@@ -452,7 +441,7 @@ class OnlineChangepointDetector:
             self._set_tables()
             first = index - self.config.warmup + 1
             for i, value in enumerate(self._warm):
-                result = self._step(math.log(value + self._eps), first + i, decide=False)
+                result = self._step(math.log(value + self._eps), first + i, decisive=False)
             result = dataclasses.replace(result, warming_up=True)
         else:
             result = self._step(math.log(x + self._eps), index)
@@ -478,7 +467,10 @@ class OnlineChangepointDetector:
         self._ring_q = ring(q)
         self._ring_inv = ring(inv)
 
-    def _step(self, y: float, index: int, decide: bool = True) -> ChangepointResult:
+    def _step(self, y: float, index: int, decisive: bool = True) -> ChangepointResult:
+        # One pass of the recursion over the ring, in one piece on purpose: it is the monitor's
+        # per-sample hot path (bench changepoint), written with in-place numpy on preallocated
+        # buffers; parts would add calls and temporaries to every sample.
         cfg = self.config
         cap = cfg.cap
         prior = self._prior
@@ -548,9 +540,6 @@ class OnlineChangepointDetector:
         # the run that began at the start or reset (r = n - 1) is not a changepoint
         recent = min(cfg.window, n - 1)
         if recent <= 0:
-            if self._hold > 0 and decide:
-                self._hold -= 1
-            self._streak = 0
             return ChangepointResult(index, 0.0, False, post, run_length)
         head = post[:recent]
         cp_prob = float(np.add.reduce(head))
@@ -560,20 +549,12 @@ class OnlineChangepointDetector:
         r_before = int(self._map_hist[(cp - 1) % ring])
         before = (csum[cp % ring] - csum[(cp - 1 - r_before) % ring]) / (r_before + 1)
         log_ratio = after - before
-        condition = decide and cp_prob >= cfg.threshold and log_ratio >= self._log_factor
-        if self._hold > 0 and decide:
-            self._hold -= 1
-            condition = False
-        self._streak = self._streak + 1 if condition else 0
-        help_now = self._streak == cfg.debounce and (
-            self._last_help_cp is None or cp - self._last_help_cp >= cfg.window)
-        if help_now:
-            self._last_help_cp = cp
         eps = self._eps
         return ChangepointResult(
-            index, cp_prob, help_now, post, run_length, cp,
+            index, cp_prob, False, post, run_length, cp,
             max(math.exp(prior.mu + before) - eps, 0.0),
-            max(math.exp(prior.mu + after) - eps, 0.0), math.exp(log_ratio))
+            max(math.exp(prior.mu + after) - eps, 0.0), math.exp(log_ratio),
+            log_ratio=log_ratio, decisive=decisive)
 
 
 def _logaddexp(a: float, b: float) -> float:

@@ -12,11 +12,11 @@ import math
 from typing import Optional, Sequence
 
 import numpy as np
-from scipy.special import gammainccinv
-
 from remove_nav.core.changepoint import (ChangepointConfig, configured, MAD_TO_SIGMA,
                                          OnlineChangepointDetector, TINY_LEVEL)
+from remove_nav.core.monitor import AskRule
 from remove_nav.core.settings import ConfigError
+from scipy.special import gammainccinv
 
 
 def baseline_from(signals: Sequence, config: Optional[ChangepointConfig] = None,
@@ -81,7 +81,7 @@ def calibrate(signals: Sequence, target_rate: float = 1e-5, confidence: float = 
             raise ConfigError(f'{name} must be in (0, 1), got {value!r}')
     lows, highs, samples = [], [], 0
     k = base.debounce
-    log_factor = math.log(base.factor)
+    rule = AskRule(base)
     for signal in signals:
         detector = OnlineChangepointDetector(base)
         score = []
@@ -89,8 +89,7 @@ def calibrate(signals: Sequence, target_rate: float = 1e-5, confidence: float = 
             result = detector.update(value)
             if result.rejected or result.warming_up:
                 continue
-            rise = result.ratio is not None and math.log(result.ratio) >= log_factor
-            score.append(result.changepoint_probability if rise else 0.0)
+            score.append(result.changepoint_probability if rule.rises(result) else 0.0)
         samples += len(score)
         if len(score) < k:
             continue

@@ -13,10 +13,9 @@ import math
 from typing import List, Optional
 
 import numpy as np
-from scipy.special import gammaln
-
 from remove_nav.core.changepoint import (ChangepointConfig, configured, NormalGammaPrior,
                                          scale_aware_prior)
+from scipy.special import gammaln
 
 
 class _Segments:

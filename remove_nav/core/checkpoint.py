@@ -11,13 +11,12 @@ import os
 import pathlib
 import pickle
 import re
-import warnings
 from typing import Mapping, Union
+import warnings
 
 import numpy as np
-import torch
-
 from remove_nav.core import __version__
+import torch
 
 FORMAT = 'remove_nav/policy'
 FORMAT_VERSION = 1
@@ -39,7 +38,7 @@ class CheckpointError(ValueError):
 
 
 def to_file_value(value, where):
-    """numpy arrays -> tensors, numpy scalars -> python, recursively; else TypeError."""
+    """Convert numpy arrays to tensors, numpy scalars to python, recursively; else TypeError."""
     if isinstance(value, np.ndarray):
         if value.dtype == object or value.dtype.kind in 'USV':
             raise TypeError(f'{where}: arrays of dtype {value.dtype} cannot be stored')
@@ -64,7 +63,7 @@ def to_file_value(value, where):
 
 
 def from_file_value(value):
-    """The inverse of :func:`to_file_value` for the featurizer state: tensors -> numpy."""
+    """Invert :func:`to_file_value` for the featurizer state: tensors -> numpy."""
     if isinstance(value, torch.Tensor):
         return value.numpy()
     if isinstance(value, Mapping):
@@ -77,7 +76,7 @@ def from_file_value(value):
 def pack(config: Mapping, architecture: Mapping, state_dict: Mapping, featurizer: Mapping,
          action_set: Mapping, manifest: Mapping) -> dict:
     """
-    The content of a policy file: plain python values and tensors (:data:`REQUIRED_KEYS`).
+    Build the content of a policy file: plain python values and tensors (:data:`REQUIRED_KEYS`).
 
     :param config: the policy configuration as a mapping.
     :param architecture: plain ints and floats: members, input_dim, hidden, output_dim,
@@ -116,7 +115,7 @@ def write(data: Mapping, path: Union[str, os.PathLike]) -> pathlib.Path:
 
 def read(path: Union[str, os.PathLike]):
     """
-    The content of a file written by :func:`write` (``weights_only=True``, onto the CPU).
+    Load the content of a file written by :func:`write` (``weights_only=True``, onto the CPU).
 
     :return: whatever the file holds; :func:`check_format` says whether it is a policy dict.
     :raises FileNotFoundError: when there is no file at ``path``.
@@ -186,7 +185,7 @@ def check_state_dict(state: Mapping, expected: Mapping):
 
 
 def one_line(exc: BaseException) -> str:
-    """The message of ``exc`` on one line, at most 200 characters."""
+    """Return the message of ``exc`` on one line, at most 200 characters."""
     text = ' '.join(str(exc).split()) or type(exc).__name__
     return text if len(text) <= 200 else text[:197] + '...'
 

@@ -35,9 +35,8 @@ from typing import Optional, Tuple
 
 import cv2
 import numpy as np
-from scipy import ndimage
-
 from remove_nav.core.settings import ConfigError, setting, Settings
+from scipy import ndimage
 
 # Goals farther than this from the robot are rejected: the float32 cost map would overflow
 # long before, and no real goal is a thousand kilometres away.
@@ -92,7 +91,7 @@ class CostmapConfig(Settings):
 
 def map_origin(config: CostmapConfig) -> Tuple[float, float]:
     """
-    The corner of cell ``(0, 0)`` in ``base_link``: ``OccupancyGrid.info.origin.position``.
+    Return the corner of cell ``(0, 0)`` in ``base_link``: ``OccupancyGrid.info.origin.position``.
 
     :return: ``(x, y)`` [m], both ``-L / 2 * resolution``; the origin's orientation is the
         identity, the map being heading-aligned.
@@ -103,7 +102,7 @@ def map_origin(config: CostmapConfig) -> Tuple[float, float]:
 
 def cell_centres(config: CostmapConfig) -> Tuple[np.ndarray, np.ndarray]:
     """
-    The coordinates of the cell centres in ``base_link``.
+    Return the coordinates of the cell centres in ``base_link``.
 
     :return: ``(xs, ys)``, each ``(L,)`` float64 [m]: ``xs[col]`` forward, ``ys[row]`` left.
     """
@@ -113,7 +112,7 @@ def cell_centres(config: CostmapConfig) -> Tuple[np.ndarray, np.ndarray]:
 
 def point_to_cell(x: float, y: float, config: CostmapConfig) -> Optional[Tuple[int, int]]:
     """
-    The cell holding a point given in ``base_link``.
+    Return the cell holding a point given in ``base_link``.
 
     :param x: forward [m].
     :param y: left [m].
@@ -128,7 +127,7 @@ def point_to_cell(x: float, y: float, config: CostmapConfig) -> Optional[Tuple[i
 
 
 def occupancy_full_scale(config: CostmapConfig) -> float:
-    """The cost that maps to 100 in an OccupancyGrid: ``a1 + a2 * occupancy_max_distance``."""
+    """Return the cost mapped to 100 in an OccupancyGrid: ``a1 + a2 * occupancy_max_distance``."""
     return config.obstacle_weight + config.distance_weight * config.occupancy_max_distance
 
 
@@ -182,9 +181,11 @@ UNKNOWN = -1
 def blind_depth_ahead(values, config: CostmapConfig, half_length: float, half_width: float,
                       depth: float) -> float:
     """
-    How far into the zone ahead of the chassis (``depth`` beyond the front bumper, as wide as
-    the chassis) the published map is blind: the farthest :data:`UNKNOWN` cell of the zone,
-    measured from the bumper [m]; 0 when the sensor sees all of it.
+    Measure how far into the zone ahead of the chassis the published map is blind.
+
+    The zone is ``depth`` beyond the front bumper, as wide as the chassis; the result is the
+    farthest :data:`UNKNOWN` cell of the zone, measured from the bumper [m]; 0 when the sensor
+    sees all of it.
     """
     values = np.asarray(values).reshape(config.size_cells, config.size_cells)
     xs, ys = cell_centres(config)
@@ -200,8 +201,11 @@ def blind_depth_ahead(values, config: CostmapConfig, half_length: float, half_wi
 
 def obstacle_layer_from_occupancy(values, config: CostmapConfig) -> np.ndarray:
     """
-    The obstacle layer back from ``OccupancyGrid.data``, as made by
-    :func:`costmap_to_occupancy_values`.
+    Recover the obstacle layer from ``OccupancyGrid.data``.
+
+    The data are as made by :func:`costmap_to_occupancy_values`. A cell is an obstacle when its
+    cost reaches ``obstacle_weight``: exact while the distance part of a free cell stays below
+    it (goals closer than ``a1 / a2`` = 200 m by default).
 
     A cell is an obstacle when its cost reaches ``obstacle_weight``: exact while the distance
     part of a free cell stays below it (goals closer than ``a1 / a2`` = 200 m by default).
@@ -218,8 +222,10 @@ _EIGHT = np.ones((3, 3), dtype=bool)
 
 def obstacle_groups(layer) -> Tuple[np.ndarray, int]:
     """
-    The obstacle layer's groups of 8-connected cells: ``(labels, count)``, ``labels`` the
-    ``(L, L)`` group of each cell (1..count; 0 where no obstacle is).
+    Label the obstacle layer's groups of 8-connected cells.
+
+    :return: ``(labels, count)``, ``labels`` the ``(L, L)`` group of each cell (1..count; 0
+        where no obstacle is).
     """
     labels, count = ndimage.label(np.asarray(layer) > 0.5, structure=_EIGHT)
     return labels, int(count)
@@ -437,9 +443,11 @@ class CostmapBuilder:
 
     def _remember(self, x, y, robot_pose, laser_xy, range_min):
         """
-        The scan's obstacle points ``(x, y)`` in ``base_link`` and those of the last map that
-        now lie in the blind zone (closer than ``range_min`` to the laser), which this scan
-        cannot have cleared; keeps them all, in the odom frame, for the next scan.
+        Return the scan's obstacle points plus the remembered ones in the blind zone.
+
+        These are the scan's obstacle points ``(x, y)`` in ``base_link`` and those of the last
+        map that now lie in the blind zone (closer than ``range_min`` to the laser), which this
+        scan cannot have cleared; keeps them all, in the odom frame, for the next scan.
         """
         px, py, yaw = _finite_tuple(robot_pose, 3, 'robot_pose', '(x [m], y [m], yaw [rad])')
         c, s = math.cos(yaw), math.sin(yaw)
@@ -464,8 +472,10 @@ class CostmapBuilder:
 
     def blind_cells(self, range_min, laser_pose=None) -> np.ndarray:
         """
-        ``(L, L)`` bool: the cells whose centres lie closer than ``range_min`` to the laser,
-        which no scan can see (REP-117's ``range_min``; ``laser_pose`` as in :meth:`update`).
+        Return the ``(L, L)`` bool mask of the cells no scan can see.
+
+        They are the cells whose centres lie closer than ``range_min`` to the laser (REP-117's
+        ``range_min``; ``laser_pose`` as in :meth:`update`).
         """
         lx, ly = (0.0, 0.0) if laser_pose is None else laser_pose[:2]
         key = (float(range_min), float(lx), float(ly))
@@ -477,7 +487,7 @@ class CostmapBuilder:
 
     def compose(self, obstacle_layer, robot_pose, goal) -> np.ndarray:
         """
-        The cost map of a given obstacle layer, with the distance layer for pose and goal.
+        Build the cost map of a given obstacle layer, with the distance layer for pose and goal.
 
         This is how a consumer of the published OccupancyGrid gets back the float map the
         policy was trained on (see :func:`obstacle_layer_from_occupancy`): the obstacle layer
@@ -522,7 +532,7 @@ class CostmapBuilder:
 
     def obstacle_layer_from_points(self, points, robot_pose=None) -> np.ndarray:
         """
-        An obstacle layer, marked and inflated like a scan's, from known obstacle points.
+        Build an obstacle layer, marked and inflated like a scan's, from known obstacle points.
 
         For views built from a map instead of the laser (the partial-global observation, a
         prior map in the simulator). Does not change the builder's state.

@@ -1,6 +1,7 @@
 """
-Demonstrations: the data the ensemble learns from (PAPER.md section 1), and the snapping of
-continuous velocity commands to the discrete action set.
+Demonstrations: the data the ensemble learns from (PAPER.md section 1).
+
+Also the snapping of continuous velocity commands to the discrete action set.
 
 Each record pairs the observation at step t (the cost map and the goal distance) with the
 action taken from step t to t+1, chosen after that observation. They come from the scripted
@@ -72,7 +73,11 @@ class Demonstrations:
 
     @classmethod
     def load(cls, path) -> 'Demonstrations':
-        """:raises DemonstrationError: when the file is missing, corrupt or incomplete."""
+        """
+        Load demonstrations from a ``.npz`` file in the format above.
+
+        :raises DemonstrationError: when the file is missing, corrupt or incomplete.
+        """
         path = pathlib.Path(path)
         try:
             with np.load(path, allow_pickle=False) as data:

@@ -23,7 +23,7 @@ import numpy as np
 
 from remove_nav.core import husky
 from remove_nav.core.loop import CONTROL_HZ
-from remove_nav.core.navfn import ObstacleGrid, navigation_function
+from remove_nav.core.navfn import navigation_function, ObstacleGrid
 from remove_nav.core.settings import setting, Settings
 
 
@@ -136,7 +136,7 @@ class DWAPlanner:
 
     # --- map and plan ----------------------------------------------------------------------
     def reset(self, pose, goal):
-        """A new goal: a new grid over ``pose``, ``goal`` and the margin, nothing seen yet."""
+        """Set a new goal: a new grid over ``pose``, ``goal`` and the margin, nothing seen yet."""
         c = self.config
         self.goal = (float(goal[0]), float(goal[1]))
         self.grid = ObstacleGrid.covering([pose[:2], self.goal], c.map_margin, c.resolution)
@@ -170,7 +170,7 @@ class DWAPlanner:
 
     # --- sampling --------------------------------------------------------------------------
     def window(self, velocity) -> Tuple[np.ndarray, np.ndarray]:
-        """The sampled ``v`` and ``omega`` values of the dynamic window around ``velocity``."""
+        """Sample the ``v`` and ``omega`` values of the dynamic window around ``velocity``."""
         c = self.config
         v0, w0 = velocity
         v_lo = max(c.min_vel_x, v0 - c.acc_lim_x * c.control_period)
@@ -219,6 +219,8 @@ class DWAPlanner:
     # --- the decision ----------------------------------------------------------------------
     def plan(self, pose, velocity) -> DWAResult:
         """
+        Choose the best admissible ``(v, omega)`` for this control period, or a stop and why.
+
         :param pose: ``(x, y, yaw)`` of base_link in odom.
         :param velocity: the current ``(v, omega)`` [m/s, rad/s].
         """
@@ -267,8 +269,10 @@ class DWAPlanner:
 
 def scan_points(ranges, angle_min, angle_increment, range_min, range_max) -> np.ndarray:
     """
-    Every return of a scan as a point in the laser frame ``(N, 2)`` [m] (REP-117: a range in
-    ``[range_min, range_max]`` is a return, -inf one closer than range_min, NaN and +inf none).
+    Convert a scan's returns to points in the laser frame, ``(N, 2)`` [m].
+
+    REP-117: a range in ``[range_min, range_max]`` is a return, -inf one closer than range_min,
+    NaN and +inf none.
     """
     r = np.asarray(ranges, dtype=np.float64)
     angles = angle_min + np.arange(r.size) * angle_increment

@@ -18,7 +18,7 @@ from typing import Iterable, Mapping, Optional, Tuple
 
 from remove_nav.core import husky
 from remove_nav.core.actions import Action, ActionSet
-from remove_nav.core.settings import Settings, setting
+from remove_nav.core.settings import setting, Settings
 
 IDLE = 'idle'
 RUNNING = 'running'
@@ -111,7 +111,7 @@ class ExecutorCommand:
 
     @property
     def done(self) -> bool:
-        """True when the executor will only command zero velocity from now on."""
+        """Return True when the executor will only command zero velocity from now on."""
         return self.status in (FINISHED, FAILED, CANCELLED)
 
     @property
@@ -180,8 +180,9 @@ def normalise_steps(action_set: ActionSet, steps: Iterable) -> Tuple[Step, ...]:
 
 def told_distance(action_set: ActionSet, steps: Iterable) -> float:
     """
-    The metres of driving a sequence asks for (every step measured in metres, default
-    amounts filled in) [m].
+    Return the metres of driving a sequence asks for [m].
+
+    Every step measured in metres counts, default amounts filled in.
 
     :raises StepError: for an invalid sequence.
     """
@@ -270,7 +271,7 @@ class StepExecutor:
         return self._stopped()
 
     def time_limit_s(self, step: Step) -> float:
-        """The time after which ``step`` fails [s]: factor x nominal duration + margin."""
+        """Return the time after which ``step`` fails [s]: factor x nominal duration + margin."""
         action = self.action_set[step.action]
         if action.unit == 's':
             return step.amount + self.config.time_limit_margin_s

@@ -89,7 +89,7 @@ class PCAFeaturizer:
 
     @classmethod
     def from_config(cls, config: FeaturesConfig) -> 'PCAFeaturizer':
-        """An unfitted featurizer with the given settings."""
+        """Build an unfitted featurizer with the given settings."""
         return cls(k=config.k, observation_space=config.observation_space,
                    global_k=config.global_k, max_fit_maps=config.max_fit_maps,
                    seed=config.seed)
@@ -105,7 +105,7 @@ class PCAFeaturizer:
 
     @property
     def uses_global_map(self) -> bool:
-        """True for ``global`` and ``partial_global``: transform needs ``global_maps``."""
+        """Return True for ``global`` and ``partial_global``: transform needs ``global_maps``."""
         return self.config.observation_space != 'goal_conditioned'
 
     @property
@@ -216,7 +216,7 @@ class PCAFeaturizer:
 
     def transform_one(self, grid, goal_distance, global_map=None) -> np.ndarray:
         """
-        The observation of one control step (the fast path).
+        Return the observation of one control step (the fast path).
 
         :param grid: ``(L, L)`` cost map, e.g. :meth:`CostmapBuilder.update`'s result.
         :param goal_distance: distance to the goal [m].

@@ -20,11 +20,10 @@ import dataclasses
 from typing import Dict, Optional
 
 import numpy as np
+from remove_nav.core.settings import setting, Settings
+from remove_nav.core.uncertainty import decompose
 import torch
 from torch import nn
-
-from remove_nav.core.settings import Settings, setting
-from remove_nav.core.uncertainty import decompose
 
 N_ACTIONS = 4                # up, right, down, left (config/actions/grid.yaml)
 
@@ -49,7 +48,7 @@ class Decision:
 
 
 def decide(member_probs: np.ndarray) -> Decision:
-    """The action and the uncertainty of ``(N, K, A)`` member distributions."""
+    """Return the action and the uncertainty of ``(N, K, A)`` member distributions."""
     epistemic, aleatoric, total = decompose(member_probs)
     mean = member_probs.mean(axis=1)
     return Decision(mean.argmax(axis=1), mean, epistemic, aleatoric, total)
@@ -348,7 +347,7 @@ class CnnEnsembleConfig(Settings):
     width: int = setting(8, 'Channels of the first convolution (later ones have twice).',
                          low=1, high=256)
     hidden: int = setting(64, 'Units of the dense layer of the head.', low=2, high=4096)
-    epochs: int = setting(10, 'Passes over each member\'s resample.', low=1, high=10_000)
+    epochs: int = setting(10, "Passes over each member's resample.", low=1, high=10_000)
     batch_size: int = setting(64, 'Demonstrations per gradient step.', low=1, high=100_000)
     learning_rate: float = setting(2e-3, 'Adam step size.', low=1e-6, high=1.0)
     seed: int = setting(0, 'Seed of the weights, the priors, the resamples and the batches.',
@@ -360,7 +359,7 @@ class CnnEnsembleConfig(Settings):
 
 
 def view_features(local: np.ndarray, cell_px: int = 7) -> np.ndarray:
-    """The local images averaged over each cell: ``(N, (px / cell_px) ** 2)`` darkness."""
+    """Average the local images over each cell: ``(N, (px / cell_px) ** 2)`` darkness."""
     x = 1.0 - np.asarray(local, dtype=np.float32).reshape(len(local), -1) / 255.0
     side = int(round(np.sqrt(x.shape[1])))
     cells = side // cell_px
@@ -370,9 +369,11 @@ def view_features(local: np.ndarray, cell_px: int = 7) -> np.ndarray:
 
 class _LocalPrior(nn.Module):
     """
-    A fixed random function of the local image alone (random filters, pooled, a random
-    projection to the logits): the gated members' own opinion where the view is new. Cheap
-    beside a prior of the trained network's shape, whose global branch doubled the cost.
+    A fixed random function of the local image alone: the gated members' prior.
+
+    Random filters, pooled, and a random projection to the logits: the gated members' own
+    opinion where the view is new. Cheap beside a prior of the trained network's shape, whose
+    global branch doubled the cost.
     """
 
     def __init__(self, local_px: int, channels: int = 16):
@@ -397,9 +398,10 @@ def _chunks(observations: Dict[str, np.ndarray], size: int):
 
 class CnnEnsemblePolicy:
     """
-    The visual grid world's CNNs as an ensemble with randomized prior functions: this
-    project's method beside the paper's MC-dropout (:class:`McDropoutPolicy`), the one that
-    made the Husky policy's uncertainty reliable.
+    The visual grid world's CNNs as an ensemble with randomized prior functions.
+
+    This is the project's method beside the paper's MC-dropout (:class:`McDropoutPolicy`), the
+    one that made the Husky policy's uncertainty reliable.
 
     Member k outputs ``f_k(x) + beta * p_k(x)``: ``f_k`` trained by behaviour cloning on a
     bootstrap resample, ``p_k`` a fixed, randomly initialised network of the same shape that
@@ -437,7 +439,7 @@ class CnnEnsemblePolicy:
         self.losses = []
 
     def novelty(self, batch) -> np.ndarray:
-        """The gate in [0, 1]: 0 for a view like a demonstration's, 1 for one unlike all."""
+        """Return the gate in [0, 1]: 0 for a view like a demonstration's, 1 for one unlike all."""
         n = len(batch['local'])
         if not self.config.density_scale or self._views is None:
             return np.ones(n, dtype=np.float32)

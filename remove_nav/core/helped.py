@@ -1,6 +1,7 @@
 """
-What the person helped with, remembered in the odometry frame, so the robot moves on with the
-obstacle still in view.
+What the person helped with, remembered in the odometry frame.
+
+The memory lets the robot move on with the obstacle still in view.
 
 The policy learned obstacle-free driving: an obstacle in its local map is what raises its
 uncertainty, and it stays in the map for metres after the person's steps. So, while the robot
@@ -48,7 +49,7 @@ class HelpedObstacles:
         self.forget()
 
     def forget(self):
-        """A new goal: nothing has been helped with yet."""
+        """Forget everything for a new goal: nothing has been helped with yet."""
         self._seen = np.zeros(0, dtype=np.int64)       # helped obstacle cells
         self._driven = np.zeros(0, dtype=np.int64)     # where the steps took the robot
         self._pending = np.zeros(0, dtype=np.int64)    # in view while waiting for an answer
@@ -85,7 +86,7 @@ class HelpedObstacles:
         return keys[-self.max_keys:] if keys.size > self.max_keys else keys
 
     def waiting(self, pose, obstacles):
-        """The robot waits for help: what is in view is what it asked about."""
+        """Note what is in view while the robot waits for help: it is what it asked about."""
         if pose is None or obstacles is None:
             return
         keys, _, _ = self._obstacle_keys(pose, obstacles)
@@ -101,7 +102,7 @@ class HelpedObstacles:
         self._pending = np.zeros(0, dtype=np.int64)
 
     def executing(self, pose, obstacles):
-        """A tick of the person's steps: what is in view, and where the robot is driven."""
+        """Record a tick of the person's steps: what is in view, and where the robot is driven."""
         if pose is None:
             return
         if obstacles is not None:
@@ -118,9 +119,10 @@ class HelpedObstacles:
     def views(self, pose, obstacles, goal=None
               ) -> Tuple[Optional[np.ndarray], Optional[np.ndarray]]:
         """
-        ``(for the policy, for the emergency stop)``: the obstacle layer without the helped
-        obstacles and those out of the way to ``goal``; and without the ones the person had
-        the robot drive into.
+        Return the obstacle layer ``(for the policy, for the emergency stop)``.
+
+        For the policy, without the helped obstacles and those out of the way to ``goal``; for
+        the emergency stop, without the ones the person had the robot drive into.
         """
         if obstacles is None or pose is None:
             return obstacles, obstacles

@@ -1,6 +1,8 @@
 """
-The Clearpath Husky A200 as this package models it: chassis and footprint from ``base_link``,
-and the limits and wheels of its ROS 2 Jazzy controller.
+The Clearpath Husky A200 as this package models it.
+
+Its chassis and footprint from ``base_link``, and the limits and wheels of its ROS 2 Jazzy
+controller.
 
 Every component that needs the robot's size (the loop's emergency stop, the DWA footprint,
 the report's maps, the benchmark's bumper distance) or its limits (the loop's clamp, the step

@@ -1,7 +1,11 @@
 """
-THE RE-MOVE loop: who drives, when the robot stops and asks, how it carries out the answer and
-when it moves on. Every runner steps this one class: the ``policy`` node, the in-process
-episode of the benchmarks, the offline replay and the grid world (DESIGN.md section 3).
+THE RE-MOVE loop: who drives, when the robot stops and asks, how it answers and moves on.
+
+Every runner steps this one class: the ``policy`` node, the in-process episode of the
+benchmarks, the offline replay and the grid world (DESIGN.md section 3). Those without DDS run
+a control period through :class:`ControlPeriod` (the tick, then the monitor, then what its
+request does), and every runner hands an operator's action sequence to
+:meth:`RemoveLoop.take_sequence`.
 
 Modes (:class:`~remove_nav.core.protocol.Mode`)::
 
@@ -23,14 +27,16 @@ policy's decision, the emergency stop. A help request of the monitor is an event
 
 import dataclasses
 import math
-from typing import Any, List, Optional, Tuple
+from typing import Any, Callable, List, Mapping, Optional, Tuple
 
 from remove_nav.core import husky
 from remove_nav.core.costmap import CostmapBuilder, CostmapConfig, ScanError
 from remove_nav.core.executor import ExecutorConfig, StepError, StepExecutor
 from remove_nav.core.helped import HelpedObstacles
+from remove_nav.core.monitor import HelpMonitor, MonitorUpdate
 from remove_nav.core.protocol import (EMERGENCY_STOP, Mode, NO_PROGRESS, ORIGIN_POLICY,
-                                      policy_help, republished, UNCERTAINTY_ROSE)
+                                      policy_help, republished, through_indices,
+                                      UNCERTAINTY_ROSE)
 from remove_nav.core.safety import obstacle_in_path, ProgressWatch, velocity_limit
 from remove_nav.core.settings import setting, Settings
 
@@ -68,7 +74,7 @@ class LoopConfig(Settings):
     progress_distance: float = setting(0.5, 'Progress that counts [m].', low=0.01, high=100.0)
     stopped_zeros: int = setting(3, 'On stopping (waiting for help, goal reached, idle), send '
                                  'this many zero commands, then nothing, so a person can drive '
-                                 'with a joystick or teleop on the same cmd_vel (as Nav2\'s '
+                                 "with a joystick or teleop on the same cmd_vel (as Nav2's "
                                  'controller does).', low=1, high=1_000_000)
     help_timeout_s: float = setting(0.0, 'When nobody answers a help request this long, move '
                                     'on with the policy [s]; 0: wait for ever (a real robot '
@@ -131,7 +137,7 @@ class Tick:
     command: Any
     mode: Mode
     transitions: Tuple[Transition, ...] = ()
-    help: Optional[dict] = None
+    help: Optional[dict] = None  # noqa: A003 - the tick's public field, read as ``tick.help``
     repeat_help: Optional[dict] = None
     decision: Optional[Decision] = None
     policy_output: Optional[Decision] = None
@@ -233,7 +239,7 @@ class HuskyEmbodiment:
 
     @staticmethod
     def executed(result):
-        """The command of a step executor's :class:`~remove_nav.core.executor.ExecutorCommand`."""
+        """Return the command of a step executor's result (an ``ExecutorCommand``)."""
         return result.v, result.omega
 
 
@@ -266,7 +272,7 @@ class RemoveLoop:
 
     # --- events ----------------------------------------------------------------------------
     def set_goal(self, goal, t: float) -> Optional[Transition]:
-        """A new goal ``(x, y)`` [m] in the odometry frame: drive to it unless someone else is."""
+        """Set a new goal ``(x, y)`` [m] (odometry frame): drive to it unless someone else is."""
         goal = (float(goal[0]), float(goal[1]))
         if goal != self.goal:
             self.body.memory.forget()
@@ -278,9 +284,11 @@ class RemoveLoop:
     def on_estop(self, pressed: bool, t: float,
                  what: str = 'emergency stop') -> Optional[Transition]:
         """
-        The platform's stops (``platform/emergency_stop``, ``platform/safety_stop``), pressed
-        when either is: while pressed, zero and nothing else; after release the robot stays
-        still until the operator says "resume".
+        Take a change of the platform's stops (pressed when either is).
+
+        The stops are ``platform/emergency_stop`` and ``platform/safety_stop``: while pressed,
+        zero and nothing else; after release the robot stays still until the operator says
+        "resume".
 
         :param what: the stop that changed, for the reason ("safety stop pressed").
         """
@@ -296,7 +304,7 @@ class RemoveLoop:
                          f'{what} released: say "resume" to go on', t)
 
     def on_help_request(self, request: dict, t: float) -> Optional[Transition]:
-        """The monitor asked for help: stop and wait (ignored unless the policy drives)."""
+        """Stop and wait, as the monitor asked for help (ignored unless the policy drives)."""
         if request.get('origin') == ORIGIN_POLICY or self.mode != Mode.NAVIGATING:
             return None
         self.help = dict(request)
@@ -306,8 +314,9 @@ class RemoveLoop:
     def on_sequence(self, steps, t: float, instruction: str = '',
                     through=()) -> Transition:
         """
-        Carry out the operator's steps from the next tick on, replacing any running ones. The
-        emergency stop guards them, but for the steps the person said go through something.
+        Carry out the operator's steps from the next tick on, replacing any running ones.
+
+        The emergency stop guards them, but for the steps the person said go through something.
 
         :param steps: ``[{'action': name, 'amount': number or None}, ...]``.
         :param through: indices of the steps that drive through something (they run slower).
@@ -325,6 +334,27 @@ class RemoveLoop:
         self.body.memory.helped()
         self.instruction = str(instruction)
         return self._set(Mode.EXECUTING_FEEDBACK, f'{len(steps)} operator step(s)', t)
+
+    def take_sequence(self, payload: Mapping, t: float) -> 'Taken':
+        """
+        Take an operator's action sequence (``remove/action_sequence/v1``).
+
+        ``cancel`` or ``stop`` stops what is going on and waits, ``resume`` hands back to the
+        policy, ``execute`` (the default) carries out the steps: the policy node, the replay,
+        the episode and the grid world all take an answer here.
+
+        :raises StepError: for an unknown command or steps that cannot be carried out
+            (nothing changes).
+        """
+        command = payload.get('command', 'execute')
+        if command in ('cancel', 'stop'):
+            return Taken(self.cancel(t), stop_now=True)
+        if command == 'resume':
+            return Taken(self.resume(t))
+        if command != 'execute':
+            raise StepError(f'unknown command {command!r}: execute, cancel, stop or resume')
+        return Taken(self.on_sequence(payload.get('steps', []), t,
+                                      payload.get('instruction', ''), through_indices(payload)))
 
     def cancel(self, t: float) -> Optional[Transition]:
         """Stop what is going on and wait for help (the operator said stop or cancel)."""
@@ -394,7 +424,7 @@ class RemoveLoop:
         return self._navigate(t, pose, obstacles, obstacles_stamp)
 
     def _stopped(self):
-        """A stopped robot's command: zero a few times, then nothing."""
+        """Return a stopped robot's command: zero a few times, then nothing."""
         self._zeros += 1
         return self.body.zero if self._zeros <= self.config.stopped_zeros else None
 
@@ -480,5 +510,114 @@ class RemoveLoop:
 
     @property
     def steps(self) -> Tuple:
-        """The operator's steps being executed (``[{'action', 'amount'}]``)."""
+        """Return the operator's steps being executed (``[{'action', 'amount'}]``)."""
         return tuple(s.to_mapping() for s in self.body.executor.steps)
+
+
+NO_POSE = object()
+"""For :meth:`ControlPeriod.run`: the help request reports no pose (the grid world's cells)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Taken:
+    """
+    What an action sequence did.
+
+    :param transition: the change of mode, or None when nothing changed.
+    :param stop_now: True for a stop or cancel: the base gets zero at once, not at the tick.
+    """
+
+    transition: Optional[Transition]
+    stop_now: bool = False
+
+
+@dataclasses.dataclass(frozen=True)
+class Period:
+    """
+    What one control period did.
+
+    :param tick: the loop's tick.
+    :param update: the monitor's update on the tick's epistemic uncertainty, or None.
+    :param request: the help request of the period: the monitor's, when the loop took it,
+        else the loop's own (``tick.help``), else None.
+    :param asked: True when the monitor asked and the loop stopped to wait.
+    """
+
+    tick: Tick
+    update: Optional[MonitorUpdate] = None
+    request: Optional[dict] = None
+    asked: bool = False
+
+
+class ControlPeriod:
+    """
+    One control period of RE-MOVE as a runner without DDS steps it: tick, monitor, request.
+
+    The loop ticks; the monitor hears every change of mode and then the tick's epistemic
+    uncertainty; a request it makes stops the loop, from the next tick on (this tick's command
+    is decided, as one hop over DDS leaves it in the graph). The graph splits the same period
+    across processes: the ``policy`` node ticks, the ``uncertainty_monitor`` node listens, and
+    the request travels back on ``remove/help_request``.
+
+    :param loop: the loop.
+    :param monitor: the monitor, or None for the policy alone (nobody listens).
+    :param on_change: called with each change of mode, after the monitor heard it.
+    """
+
+    def __init__(self, loop: RemoveLoop, monitor: Optional[HelpMonitor] = None,
+                 on_change: Optional[Callable[[Transition], None]] = None):
+        self.loop, self.monitor, self.on_change = loop, monitor, on_change
+
+    def changed(self, *transitions: Optional[Transition]):
+        """Tell the monitor and the runner of each change of mode (None: nothing changed)."""
+        for transition in transitions:
+            if transition is None:
+                continue
+            if self.monitor is not None:
+                self.monitor.observe_mode(transition.mode)
+            if self.on_change is not None:
+                self.on_change(transition)
+
+    def set_goal(self, goal, t: float):
+        """Give the loop a goal ``(x, y)`` [m]."""
+        self.changed(self.loop.set_goal(goal, t))
+
+    def take(self, payload: Mapping, t: float) -> Taken:
+        """Hand an action sequence to the loop (:meth:`RemoveLoop.take_sequence`)."""
+        taken = self.loop.take_sequence(payload, t)
+        self.changed(taken.transition)
+        return taken
+
+    def resume(self, t: float, reason: str, answered: bool = True):
+        """Hand control back to the policy (:meth:`RemoveLoop.resume`)."""
+        self.changed(self.loop.resume(t, reason, answered))
+
+    def run(self, t: float, pose, pose_stamp: Optional[float], obstacles=None,
+            obstacles_stamp: Optional[float] = None, request_pose=None,
+            may_ask: bool = True) -> Period:
+        """
+        Run one control period at ``t``.
+
+        :param pose: ``pose``, ``pose_stamp``, ``obstacles``, ``obstacles_stamp``: as
+            :meth:`RemoveLoop.step` takes them.
+        :param request_pose: the pose a help request reports (``pose`` when None; none for
+            :data:`NO_POSE`).
+        :param may_ask: False: the monitor still hears the sample (and falls silent after a
+            request, as always), but its request does not reach the loop.
+        """
+        tick = self.loop.step(t, pose, pose_stamp, obstacles, obstacles_stamp)
+        self.changed(*tick.transitions)
+        out = tick.policy_output
+        if out is None or self.monitor is None:
+            return Period(tick, request=tick.help)
+        if request_pose is None:
+            request_pose = pose
+        update = self.monitor.update(out.epistemic, t,
+                                     None if request_pose is NO_POSE else request_pose)
+        if update is None or update.request is None or not may_ask:
+            return Period(tick, update, tick.help)
+        transition = self.loop.on_help_request(update.request, t)
+        self.changed(transition)
+        if transition is None:
+            return Period(tick, update, tick.help)
+        return Period(tick, update, update.request, asked=True)

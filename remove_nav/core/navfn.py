@@ -1,6 +1,8 @@
 """
-The DWA baseline's map and global plan: an obstacle grid built from LiDAR returns and a
-navigation function over it (NavFn in ROS, the NF1 of Brock and Khatib's global dynamic window).
+The DWA baseline's map and global plan.
+
+An obstacle grid built from LiDAR returns and a navigation function over it (NavFn in ROS, the
+NF1 of Brock and Khatib's global dynamic window).
 
 The grid lives in the odom frame and covers the start, the goal and a margin. Every return
 marks its cell occupied and clears the cells its ray passed through (a costmap's obstacle layer
@@ -43,9 +45,10 @@ class ObstacleGrid:
     @classmethod
     def covering(cls, points, margin: float, resolution: float) -> 'ObstacleGrid':
         """
-        A grid over the bounding box of ``points`` (odom ``(x, y)``) plus ``margin`` [m],
-        aligned so the last point lies at a cell's centre (the goal: paths then end exactly
-        there, and the plan is symmetric about the line to it).
+        Build a grid over the bounding box of ``points`` (odom ``(x, y)``) plus ``margin`` [m].
+
+        It is aligned so the last point lies at a cell's centre (the goal: paths then end
+        exactly there, and the plan is symmetric about the line to it).
         """
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         lo = pts.min(axis=0) - margin
@@ -137,8 +140,10 @@ class ObstacleGrid:
 def inflation_cost(clearance: np.ndarray, inscribed_radius: float, inflation_radius: float,
                    cost_scaling_factor: float) -> np.ndarray:
     """
-    Nav2's inflation layer on a 0..1 scale: 1 where the inscribed circle touches an obstacle,
-    ``exp(-k (d - inscribed))`` out to ``inflation_radius``, 0 beyond.
+    Compute Nav2's inflation layer on a 0..1 scale.
+
+    1 where the inscribed circle touches an obstacle, ``exp(-k (d - inscribed))`` out to
+    ``inflation_radius``, 0 beyond.
     """
     cost = np.exp(-cost_scaling_factor * (clearance - inscribed_radius))
     cost = np.where(clearance <= inscribed_radius, 1.0, cost)

@@ -9,7 +9,9 @@ _HERE = pathlib.Path(__file__).resolve()
 @functools.lru_cache(maxsize=None)
 def config_dir() -> pathlib.Path:
     """
-    The ``config/`` folder: the repository's in a checkout or editable install, else
+    Return the ``config/`` folder.
+
+    The repository's in a checkout or editable install, else
     ``<prefix>/share/remove_nav/config`` of the colcon (or pip) install this module lives in.
     """
     repo_config = _HERE.parents[2] / 'config'

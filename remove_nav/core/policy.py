@@ -25,14 +25,13 @@ import pathlib
 from typing import Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
-import torch
-from torch import nn
-
 from remove_nav.core import checkpoint
 from remove_nav.core.actions import ActionSet
 from remove_nav.core.features import PCAFeaturizer
-from remove_nav.core.settings import ConfigError, Settings, setting
+from remove_nav.core.settings import ConfigError, setting, Settings
 from remove_nav.core.uncertainty import decompose
+import torch
+from torch import nn
 
 DEFAULT_MODEL = pathlib.Path(__file__).resolve().parents[1] / 'models' / 'husky_policy.pt'
 _TRANSFORM_CHUNK = 4096
@@ -56,7 +55,7 @@ class PolicyConfig(Settings):
     hidden_layers: int = setting(
         2, 'Hidden layers of a member (ReLU) [1].', low=1, high=8)
     epochs: int = setting(
-        30, 'Passes over each member\'s bootstrap sample [1].', low=1, high=100000)
+        30, "Passes over each member's bootstrap sample [1].", low=1, high=100000)
     batch_size: int = setting(
         256, 'Demonstration pairs per gradient step and member [1].', low=1, high=1 << 20)
     learning_rate: float = setting(
@@ -73,7 +72,7 @@ class PolicyConfig(Settings):
         True, 'Train each member on a bootstrap resample (with replacement) of the training '
               'set; False: every member sees all of it, only initialisation differs.')
     prior_scale: float = setting(
-        3.0, 'Scale beta of each member\'s fixed random prior network, added to its logits '
+        3.0, "Scale beta of each member's fixed random prior network, added to its logits "
              '(randomized prior functions, Osband et al. 2018); 0 disables it [1].',
         low=0.0, high=100.0)
 
@@ -268,7 +267,7 @@ class EnsemblePolicy:
     @property
     def choosable(self) -> np.ndarray:
         """
-        ``(A,)`` bool: the actions the policy may choose, those its demonstrations contain.
+        Return the ``(A,)`` bool mask of the actions the policy may choose: the demonstrated ones.
 
         An imitation policy has no business choosing what it was never shown: out of
         distribution the prior-dominated members can make an undemonstrated action (reversing,
@@ -291,8 +290,8 @@ class EnsemblePolicy:
     def observation_dim(self) -> int:
         return self.featurizer.dim
 
-    def eval(self) -> 'EnsemblePolicy':
-        """Evaluation mode, as for an ``nn.Module``; the policy is in it outside training."""
+    def eval(self) -> 'EnsemblePolicy':  # noqa: A003 - mirrors nn.Module.eval
+        """Set evaluation mode, as for an ``nn.Module``; the policy is in it outside training."""
         self.network.eval()
         return self
 
@@ -333,7 +332,7 @@ class EnsemblePolicy:
 
     def featurize(self, grid: np.ndarray, goal_distance: float) -> np.ndarray:
         """
-        The observation for one cost map.
+        Return the observation for one cost map.
 
         :param grid: ``(L, L)`` float32 cost map from ``CostmapBuilder.update``.
         :param goal_distance: distance from the robot to the goal [m].
@@ -434,8 +433,9 @@ class EnsemblePolicy:
 
     def to_checkpoint(self) -> dict:
         """
-        The policy file's content: plain python values and tensors
-        (:data:`~remove_nav.core.checkpoint.REQUIRED_KEYS`).
+        Pack the policy into a policy file's content.
+
+        Plain python values and tensors (:data:`~remove_nav.core.checkpoint.REQUIRED_KEYS`).
         """
         return checkpoint.pack(
             config=self.config.to_mapping(),
@@ -481,7 +481,7 @@ class EnsemblePolicy:
     @classmethod
     def load_default(cls) -> 'EnsemblePolicy':
         """
-        The shipped Husky policy, ``remove_nav/models/husky_policy.pt``.
+        Load the shipped Husky policy, ``remove_nav/models/husky_policy.pt``.
 
         :raises FileNotFoundError: when it has not been produced yet, naming the commands.
         """

@@ -70,7 +70,7 @@ def _pose(pose) -> dict:
 
 def uncertainty_help(result, epistemic: float, stamp: float, pose=None) -> dict:
     """
-    The monitor's ``remove/help_request/v1`` payload for a detector result that asked.
+    Build the monitor's ``remove/help_request/v1`` payload for a detector result that asked.
 
     :param result: the :class:`~remove_nav.core.changepoint.ChangepointResult` with ``help``.
     :param epistemic: the sample that triggered it [nats].
@@ -97,7 +97,7 @@ def uncertainty_help(result, epistemic: float, stamp: float, pose=None) -> dict:
 
 def policy_help(stamp: float, pose, reason: str, message: str,
                 epistemic: Optional[float] = None) -> dict:
-    """The policy's own ``remove/help_request/v1`` payload (emergency stop, no progress)."""
+    """Build the policy's own ``remove/help_request/v1`` payload (emergency stop, no progress)."""
     return {'schema': HELP_REQUEST_SCHEMA, 'stamp': float(stamp), 'reason': reason,
             'origin': ORIGIN_POLICY, 'epistemic': _finite(epistemic), 'pose': _pose(pose),
             'message': message}
@@ -105,8 +105,9 @@ def policy_help(stamp: float, pose, reason: str, message: str,
 
 def checked_help_request(payload: Mapping[str, Any]) -> dict:
     """
-    A decoded ``remove/help_request`` whose fields have the types readers rely on: ``pose``
-    absent or ``{x, y[, yaw]}`` of numbers, ``stamp`` absent or a number, ``reason``,
+    Check that a decoded ``remove/help_request``'s fields have the types readers rely on.
+
+    ``pose`` absent or ``{x, y[, yaw]}`` of numbers, ``stamp`` absent or a number, ``reason``,
     ``origin`` and ``message`` absent or text. (The schema says what it is; this says that
     acting on it cannot fail.)
 
@@ -131,14 +132,14 @@ def _is_number(value) -> bool:
 
 
 def republished(request: Mapping[str, Any]) -> dict:
-    """A copy of a request re-published while the robot waits (readers count it once)."""
+    """Copy a request to re-publish while the robot waits (readers count it once)."""
     return dict(request, origin=ORIGIN_POLICY, republished=True)
 
 
 def state_payload(mode: Mode, since: float, reason: str, goal=None, steps: Sequence = (),
                   instruction: str = '', estop: bool = False) -> dict:
     """
-    The ``remove/state/v1`` payload.
+    Build the ``remove/state/v1`` payload.
 
     :param steps: the operator's steps being executed (``[{'action', 'amount'}]``), shown
         only in EXECUTING_FEEDBACK.
@@ -158,7 +159,7 @@ def action_sequence(stamp: float, command: str, steps: Sequence = (), source: st
                     instruction: str = '', in_reply_to: Optional[float] = None,
                     through: Sequence[int] = ()) -> dict:
     """
-    The ``remove/action_sequence/v1`` payload (``command``: execute, cancel or resume).
+    Build the ``remove/action_sequence/v1`` payload (``command``: execute, cancel or resume).
 
     :param through: indices of the steps the person said drive through something.
     """
@@ -171,7 +172,7 @@ def action_sequence(stamp: float, command: str, steps: Sequence = (), source: st
 
 
 def through_indices(payload: Mapping[str, Any]) -> Tuple[int, ...]:
-    """The ``through`` step indices of an action sequence payload (bad entries dropped)."""
+    """Return the ``through`` step indices of an action sequence payload (bad entries dropped)."""
     raw = payload.get('through')
     if not isinstance(raw, list):
         return ()
@@ -179,7 +180,7 @@ def through_indices(payload: Mapping[str, Any]) -> Tuple[int, ...]:
 
 
 def feedback(stamp: float, status: str, instruction: str, message: str, **extra) -> dict:
-    """The ``remove/feedback/v1`` payload (accepted, confirm, rejected, cancelled, info)."""
+    """Build the ``remove/feedback/v1`` payload (accepted, confirm, rejected, cancelled, info)."""
     payload = {'schema': FEEDBACK_SCHEMA, 'stamp': float(stamp), 'status': status,
                'instruction': instruction[:500], 'message': message}
     payload.update(extra)
@@ -187,7 +188,7 @@ def feedback(stamp: float, status: str, instruction: str, message: str, **extra)
 
 
 def encode(payload: Mapping[str, Any]) -> str:
-    """The JSON text of a payload, as it goes on a ``std_msgs/String``."""
+    """Encode a payload as JSON text, as it goes on a ``std_msgs/String``."""
     return json.dumps(payload, separators=(',', ':'), allow_nan=False)
 
 
@@ -243,7 +244,7 @@ def decode_or_none(text, schema: Optional[str] = None) -> Optional[dict]:
 
 def decode(text: str, schema: Optional[str] = None) -> dict:
     """
-    A payload from JSON text, whoever sent it: anything on the robot's DDS domain can publish.
+    Decode a payload from any sender's JSON text: anything on the robot's DDS domain can publish.
 
     :param schema: the required ``"schema"`` value, or None to accept any object.
     :raises ValueError: with a reason a person can act on (not text, too long, nested too

@@ -1,6 +1,4 @@
-"""
-Safety checks that do not depend on the network: velocity limits and an obstacle in the path.
-"""
+"""Safety checks that do not depend on the network: velocity limits and an obstacle in the path."""
 
 import math
 
@@ -19,7 +17,7 @@ def velocity_limit(v, omega, max_v, max_omega):
 def obstacle_in_path(obstacle, costmap: CostmapConfig, v: float, distance: float,
                      half_length: float, half_width: float) -> bool:
     """
-    True when an obstacle cell lies within ``distance`` of the chassis in the travel direction.
+    Check whether an obstacle cell lies within ``distance`` of the chassis in the travel direction.
 
     :param obstacle: ``(L, L)`` obstacle layer (robot-centric, ``[row, col]`` = ``[+y, +x]``).
     :param v: the commanded linear velocity [m/s]; its sign gives the direction.
@@ -36,8 +34,10 @@ def obstacle_in_path(obstacle, costmap: CostmapConfig, v: float, distance: float
 
 class ProgressWatch:
     """
-    The no-progress check of the policy: stalled when the goal has not come ``distance``
-    closer within ``timeout_s`` of the policy driving.
+    The no-progress check of the policy.
+
+    Stalled when the goal has not come ``distance`` closer within ``timeout_s`` of the policy
+    driving.
 
     Out of distribution the members can pick near-random actions and wander without a new rise
     of uncertainty to detect; this asks for help then. :meth:`restart` whenever someone else

@@ -109,7 +109,7 @@ class Settings:
             raise ConfigError(f'{prefix}{exc}') from None
 
     def replace_from(self, mapping: Mapping[str, Any], source: str = ''):
-        """A copy with the settings of ``mapping`` (nested, as in YAML) replaced."""
+        """Return a copy with the settings of ``mapping`` (nested, as in YAML) replaced."""
         prefix = f'{source}: ' if source else ''
         if not isinstance(mapping, Mapping):
             raise ConfigError(f'{prefix}{type(self).__name__} expects a mapping, got '

@@ -12,15 +12,14 @@ import math
 from typing import Callable, Mapping, Optional, Tuple, Union
 
 import numpy as np
-import torch
-from torch.nn import functional
-
 from remove_nav.core import __version__
 from remove_nav.core.actions import ActionSet
 from remove_nav.core.checkpoint import MANIFEST_KEYS
 from remove_nav.core.features import PCAFeaturizer
 from remove_nav.core.policy import EnsembleMLP, EnsemblePolicy, PolicyConfig
 from remove_nav.core.uncertainty import auroc
+import torch
+from torch.nn import functional
 
 _MIN_INPUT_STD = 1e-6
 
@@ -82,22 +81,9 @@ def train_policy(maps: np.ndarray, goal_distances: np.ndarray, actions: np.ndarr
     :raises ValueError: on inconsistent lengths, unknown actions or too few episodes.
     """
     config = config or PolicyConfig()
-    maps = np.asarray(maps, dtype=np.float32)
-    goal_distances = np.asarray(goal_distances, dtype=np.float32)
-    labels = _labels(actions, action_set)
+    maps, goal_distances, labels, episode_ids = _checked_inputs(
+        maps, goal_distances, actions, action_set, episode_ids, manifest)
     n = len(maps)
-    if maps.ndim != 3:
-        raise ValueError(f'maps must be (N, L, L), got shape {maps.shape}')
-    if goal_distances.shape != (n,) or labels.shape != (n,):
-        raise ValueError(f'maps, goal_distances and actions must have the same length N; '
-                         f'got {n}, {goal_distances.shape}, {labels.shape}')
-    if episode_ids is not None:
-        episode_ids = np.asarray(episode_ids)
-        if episode_ids.shape != (n,):
-            raise ValueError(f'episode_ids must have shape ({n},), got {episode_ids.shape}')
-    clash = sorted(set(manifest or {}) & set(MANIFEST_KEYS))
-    if clash:
-        raise ValueError(f'manifest keys {clash} are filled in by training; rename them')
     val, split, n_train_ep, n_val_ep = _split_by_episode(n, episode_ids,
                                                          config.val_fraction, config.seed)
     train = ~val
@@ -112,29 +98,12 @@ def train_policy(maps: np.ndarray, goal_distances: np.ndarray, actions: np.ndarr
     y_train, y_val = labels[train], labels[val]
 
     net = policy.network
-    with torch.no_grad():
-        net.input_mean.copy_(torch.from_numpy(obs_train.mean(axis=0)))
-        std = obs_train.std(axis=0)
-        # Like the featurizer: a constant column is only centred, never blown up.
-        safe_std = np.where(std < _MIN_INPUT_STD, 1.0, std).astype(np.float32)
-        standard = (obs_train - obs_train.mean(axis=0)) / safe_std
-        net.input_low.copy_(torch.from_numpy(standard.min(axis=0)))
-        net.input_high.copy_(torch.from_numpy(standard.max(axis=0)))
-        net.input_std.copy_(torch.from_numpy(np.where(std < _MIN_INPUT_STD, 1.0, std)
-                                             .astype(np.float32)))
+    _set_input_normalisation(net, obs_train)
     losses = _fit(net, obs_train, y_train, config, progress)
     policy.refresh()
 
-    def accuracies(obs, y):
-        if len(obs) == 0:
-            return None, None, None
-        pred = policy.predict(obs)
-        members = tuple(float(a) for a in (pred.probs.argmax(axis=-1) == y[:, None])
-                        .mean(axis=0))
-        return members, float((pred.indices == y).mean()), float(np.median(pred.epistemic))
-
-    member_train, ensemble_train, _ = accuracies(obs_train, y_train)
-    member_val, ensemble_val, val_epistemic = accuracies(obs_val, y_val)
+    member_train, ensemble_train, _ = _accuracies(policy, obs_train, y_train)
+    member_val, ensemble_val, val_epistemic = _accuracies(policy, obs_val, y_val)
     counts = np.bincount(y_train, minlength=len(action_set))
     report = TrainingReport(
         split=split, n_train=int(train.sum()), n_val=int(val.sum()),
@@ -152,6 +121,62 @@ def train_policy(maps: np.ndarray, goal_distances: np.ndarray, actions: np.ndarr
     }
     policy.manifest = {**dict(manifest or {}), **computed}
     return policy, report
+
+
+def _checked_inputs(maps, goal_distances, actions, action_set: ActionSet, episode_ids,
+                    manifest):
+    """
+    Convert and check :func:`train_policy`'s data before anything is drawn from a generator.
+
+    :return: ``(maps, goal_distances, labels, episode_ids)`` as arrays of the same length N.
+    :raises ValueError: on inconsistent lengths, unknown actions or a clashing manifest key.
+    """
+    maps = np.asarray(maps, dtype=np.float32)
+    goal_distances = np.asarray(goal_distances, dtype=np.float32)
+    labels = _labels(actions, action_set)
+    n = len(maps)
+    if maps.ndim != 3:
+        raise ValueError(f'maps must be (N, L, L), got shape {maps.shape}')
+    if goal_distances.shape != (n,) or labels.shape != (n,):
+        raise ValueError(f'maps, goal_distances and actions must have the same length N; '
+                         f'got {n}, {goal_distances.shape}, {labels.shape}')
+    if episode_ids is not None:
+        episode_ids = np.asarray(episode_ids)
+        if episode_ids.shape != (n,):
+            raise ValueError(f'episode_ids must have shape ({n},), got {episode_ids.shape}')
+    clash = sorted(set(manifest or {}) & set(MANIFEST_KEYS))
+    if clash:
+        raise ValueError(f'manifest keys {clash} are filled in by training; rename them')
+    return maps, goal_distances, labels, episode_ids
+
+
+def _set_input_normalisation(net: EnsembleMLP, obs_train: np.ndarray):
+    """Store the training observations' mean, std and standardised range in ``net``."""
+    with torch.no_grad():
+        net.input_mean.copy_(torch.from_numpy(obs_train.mean(axis=0)))
+        std = obs_train.std(axis=0)
+        # Like the featurizer: a constant column is only centred, never blown up.
+        safe_std = np.where(std < _MIN_INPUT_STD, 1.0, std).astype(np.float32)
+        standard = (obs_train - obs_train.mean(axis=0)) / safe_std
+        net.input_low.copy_(torch.from_numpy(standard.min(axis=0)))
+        net.input_high.copy_(torch.from_numpy(standard.max(axis=0)))
+        net.input_std.copy_(torch.from_numpy(np.where(std < _MIN_INPUT_STD, 1.0, std)
+                                             .astype(np.float32)))
+
+
+def _accuracies(policy: EnsemblePolicy, obs: np.ndarray, y: np.ndarray):
+    """
+    Score the trained policy on ``(obs, y)``.
+
+    :return: ``(per-member accuracies, ensemble accuracy, median epistemic [nats])``, all
+        None when ``obs`` is empty.
+    """
+    if len(obs) == 0:
+        return None, None, None
+    pred = policy.predict(obs)
+    members = tuple(float(a) for a in (pred.probs.argmax(axis=-1) == y[:, None])
+                    .mean(axis=0))
+    return members, float((pred.indices == y).mean()), float(np.median(pred.epistemic))
 
 
 def _labels(actions, action_set: ActionSet) -> np.ndarray:

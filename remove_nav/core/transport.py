@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from remove_nav.core.costmap import (CostmapConfig, costmap_to_occupancy_values,
+from remove_nav.core.costmap import (costmap_to_occupancy_values, CostmapConfig,
                                      obstacle_layer_from_occupancy)
 
 
@@ -40,7 +40,7 @@ def stamp_to_seconds(sec: int, nanosec: int) -> float:
 
 
 def time_as_sent(seconds: float) -> float:
-    """A time [s] as a receiver reads it back from a stamp."""
+    """Return a time [s] as a receiver reads it back from a stamp."""
     return stamp_to_seconds(*seconds_to_stamp(seconds))
 
 
@@ -51,7 +51,7 @@ def pose_as_sent(pose):
 
 
 def scan_as_sent(ranges, angle_min, angle_increment, range_min, range_max) -> dict:
-    """A scan's fields as a ``LaserScan`` carries them (float32), as keyword arguments."""
+    """Return a scan's fields as a ``LaserScan`` carries them (float32), as keyword arguments."""
     def f32(value):
         return float(np.float32(value))
     return {'ranges': np.asarray(ranges, dtype=np.float32), 'angle_min': f32(angle_min),
@@ -60,5 +60,5 @@ def scan_as_sent(ranges, angle_min, angle_increment, range_min, range_max) -> di
 
 
 def obstacle_layer_as_sent(grid: np.ndarray, config: CostmapConfig) -> np.ndarray:
-    """The obstacle layer the policy node reads back from the published cost map."""
+    """Return the obstacle layer the policy node reads back from the published cost map."""
     return obstacle_layer_from_occupancy(costmap_to_occupancy_values(grid, config), config)

@@ -37,9 +37,10 @@ class Reasons:
 
     def guard(self, key, what, callback):
         """
-        ``callback`` for a subscription to a topic anyone may publish on: a message it
-        cannot handle, whatever the reason, is warned about (once) and dropped, and the node
-        goes on. (The decoders say why in words; this is the net under them.)
+        Wrap ``callback`` for a subscription to a topic anyone may publish on.
+
+        A message it cannot handle, whatever the reason, is warned about (once) and dropped,
+        and the node goes on. (The decoders say why in words; this is the net under them.)
         """
         def guarded(msg):
             try:
@@ -82,7 +83,7 @@ class Readers:
 
     def latest(self, msg_type, topic, qos, convert=lambda msg: msg, before=None) -> 'Latest':
         """
-        The newest message on ``topic`` (``qos``'s depth becomes 1), on demand.
+        Subscribe to the newest message on ``topic`` (``qos``'s depth becomes 1), on demand.
 
         :param convert: applied to each message taken; :meth:`Latest.get` returns its result.
         :param before: what :meth:`Latest.get` returns before the first message.
@@ -114,7 +115,7 @@ class Latest:
         self._value = before
 
     def get(self):
-        """The newest message, converted (the same as last time when none came since)."""
+        """Return the newest message, converted (the same as last time when none came since)."""
         raw = None
         while True:
             taken = self._sub.handle.take_message(self._type, True)
@@ -134,18 +135,20 @@ OK, WARN, ERROR = 0, 1, 2
 
 
 def diagnostics_setting():
-    """The ``diagnostics_topic`` parameter every node has."""
-    return setting('diagnostics', 'Topic of the node\'s DiagnosticArray, once a second. '
-                   'Relative, so it lands in the robot\'s namespace, where Clearpath\'s '
+    """Return the ``diagnostics_topic`` parameter every node has."""
+    return setting('diagnostics', "Topic of the node's DiagnosticArray, once a second. "
+                   "Relative, so it lands in the robot's namespace, where Clearpath's "
                    'diagnostics aggregator listens (/a200_0000/diagnostics); /diagnostics '
                    'for the global topic of a robot without a namespace.', read_only=True)
 
 
 class Diagnostics:
     """
-    ``diagnostics`` for a node, once a second of wall time, the way Clearpath's diagnostics
-    aggregator and ``rqt_robot_monitor`` read them: one status per check, named
-    ``<node>: <check>``, with its level, a message and key/value pairs.
+    ``diagnostics`` for a node, once a second of wall time.
+
+    Published the way Clearpath's diagnostics aggregator and ``rqt_robot_monitor`` read them:
+    one status per check, named ``<node>: <check>``, with its level, a message and key/value
+    pairs.
 
     The topic is relative: in the namespace ``a200_0000`` it is ``/a200_0000/diagnostics``,
     which Clearpath's ``clearpath_diagnostics`` aggregator reads (it remaps ``/diagnostics``
@@ -179,8 +182,9 @@ class Diagnostics:
 
 def navigators_check(node, reasons):
     """
-    The ``navigators`` diagnostics entry; the first finding is also warned about in the log,
-    once, until the namespace is clear again.
+    Return the ``navigators`` diagnostics entry.
+
+    The first finding is also warned about in the log, once, until the namespace is clear again.
     """
     from remove_nav.graph import other_navigators
     found = other_navigators(node)
@@ -206,9 +210,7 @@ def age_check(what: str, stamp, now: float, timeout_s: float):
 
 
 def stop_before_exit(node, publisher, send_zero, wait_s: float = 0.5):
-    """
-    Send zero velocity as a node goes, and give it ``wait_s`` to be acknowledged by the base.
-    """
+    """Send zero velocity as a node goes, and give it ``wait_s`` to be acknowledged by the base."""
     from rclpy.duration import Duration
     try:
         if not node.context.ok():
@@ -232,9 +234,10 @@ def startup_message(exc: BaseException) -> str:
 
 def run_node(factory, name, args=None, startup_errors=(), events: bool = True):
     """
-    The Jazzy ``main`` of one node: init, build, spin until Ctrl-C, SIGTERM or shutdown, and
-    clean up with the context still usable, so a node's last words (the policy's zero
-    velocity) really go out.
+    Run one node as the Jazzy ``main`` does.
+
+    Init, build, spin until Ctrl-C, SIGTERM or shutdown, and clean up with the context still
+    usable, so a node's last words (the policy's zero velocity) really go out.
 
     rclpy's own signal handler would shut the context down first; instead SIGINT and SIGTERM
     set a flag the spin loop checks every 0.1 s, and a second signal during clean-up is

@@ -20,18 +20,17 @@ import math
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
-from sensor_msgs.msg import LaserScan
-
+from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile
 from remove_nav import conversions
 from remove_nav.core import husky
-from remove_nav.core.costmap import (CostmapBuilder, CostmapConfig, costmap_to_occupancy_values,
+from remove_nav.core.costmap import (costmap_to_occupancy_values, CostmapBuilder, CostmapConfig,
                                      map_origin, ScanError, UNKNOWN)
 from remove_nav.core.protocol import Topic
 from remove_nav.core.settings import setting, Settings
 from remove_nav.nodes import (age_check, Diagnostics, diagnostics_setting, navigators_check, OK,
                               Readers, Reasons, run_node, WARN)
 from remove_nav.params import declare_settings
+from sensor_msgs.msg import LaserScan
 
 
 @dataclasses.dataclass(frozen=True)
@@ -53,7 +52,7 @@ class CostmapNodeConfig(Settings):
     laser_range_min: float = setting(
         0.0, 'How near the laser really sees [m], when its scans say less: '
              "velodyne_laserscan writes range_min 0 while Clearpath's Velodyne driver drops "
-             'returns within 0.9 m. The larger of this and the scan\'s range_min is the blind '
+             "returns within 0.9 m. The larger of this and the scan's range_min is the blind "
              'zone.', low=0.0, high=10.0, read_only=True)
     costmap: CostmapConfig = setting(CostmapConfig(), 'The local cost map.')
     diagnostics_topic: str = diagnostics_setting()

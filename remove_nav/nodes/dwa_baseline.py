@@ -17,20 +17,19 @@ import math
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
-from sensor_msgs.msg import LaserScan
-from std_msgs.msg import String
-
+from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile
 from remove_nav import conversions
 from remove_nav.core.costmap import check_scan, ScanError
 from remove_nav.core.dwa import DWAConfig, DWAPlanner, scan_points
 from remove_nav.core.loop import CONTROL_HZ
+from remove_nav.core.protocol import Mode, state_payload, Topic
 from remove_nav.core.safety import velocity_limit
 from remove_nav.core.settings import setting, Settings
-from remove_nav.core.protocol import Mode, state_payload, Topic
 from remove_nav.nodes import (age_check, Diagnostics, diagnostics_setting, OK, Reasons, run_node,
                               stop_before_exit, WARN)
 from remove_nav.params import declare_settings
+from sensor_msgs.msg import LaserScan
+from std_msgs.msg import String
 
 BLOCKED = 'BLOCKED'
 """DWA's own mode: no admissible arc."""
@@ -41,7 +40,7 @@ IDLE, NAVIGATING, GOAL_REACHED = Mode.IDLE, Mode.NAVIGATING, Mode.GOAL_REACHED
 class DWANodeConfig(Settings):
     """Parameters of the ``dwa_baseline`` node."""
 
-    control_hz: float = setting(CONTROL_HZ, 'Control rate [Hz] (the policy node\'s); keep '
+    control_hz: float = setting(CONTROL_HZ, "Control rate [Hz] (the policy node's); keep "
                                 'dwa.control_period at its inverse.', low=1.0, high=200.0,
                                 read_only=True)
     cmd_vel_stamped: bool = setting(True, 'Publish cmd_vel as TwistStamped (Clearpath Jazzy '
@@ -54,7 +53,7 @@ class DWANodeConfig(Settings):
     goal_tolerance: float = setting(0.5, 'The goal is reached within this distance [m].',
                                     low=0.05, high=10.0)
     odom_frame: str = setting('odom', 'Frame of odometry and goal (REP-105).', read_only=True)
-    base_frame: str = setting('base_link', 'Robot body frame, the scan\'s frame (REP-105).',
+    base_frame: str = setting('base_link', "Robot body frame, the scan's frame (REP-105).",
                               read_only=True)
     dwa: DWAConfig = setting(DWAConfig(), 'The planner.')
     diagnostics_topic: str = diagnostics_setting()

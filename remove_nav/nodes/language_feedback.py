@@ -23,19 +23,18 @@ import threading
 
 from nav_msgs.msg import OccupancyGrid
 from rclpy.node import Node
-from std_msgs.msg import String
-
 from remove_nav import conversions
+from remove_nav.core import protocol
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.language import Translator, TranslatorSettings
 from remove_nav.core.language.grounding import View
 from remove_nav.core.language.lexicon import NO_REPLY, RESUME_REPLY, YES_REPLY
-from remove_nav.core import protocol
 from remove_nav.core.protocol import Topic
 from remove_nav.core.settings import setting, Settings
 from remove_nav.nodes import (Diagnostics, diagnostics_setting, OK, Readers, Reasons, run_node,
                               WARN)
 from remove_nav.params import declare_settings
+from std_msgs.msg import String
 
 
 @dataclasses.dataclass(frozen=True)
@@ -139,7 +138,7 @@ class LanguageFeedbackNode(Node):
             self.get_logger().warn(f'help request ignored: {exc}')
 
     def _view(self):
-        """The robot's view for grounding, or None (no map, or too old, or malformed)."""
+        """Return the robot's view for grounding, or None (no map, or too old, or malformed)."""
         msg = self._costmap.get()
         if msg is None:
             return None

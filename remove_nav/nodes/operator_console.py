@@ -23,12 +23,11 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
-from std_msgs.msg import String
-
 from remove_nav import fleet as fleet_model
 from remove_nav.core import protocol
 from remove_nav.core.protocol import Topic
 from remove_nav.nodes import Reasons
+from std_msgs.msg import String
 
 
 def render(kind: str, payload: dict) -> str:
@@ -72,8 +71,10 @@ class OperatorConsoleNode(Node):
 
     def say(self, text: str, wait_s: float = 3.0):
         """
-        Publish an instruction; first wait (up to ``wait_s``) for the robot's language node to
-        be matched, so a line typed right after start-up is not lost to DDS discovery.
+        Publish an instruction to the robot's language node.
+
+        First wait (up to ``wait_s``) for the robot's language node to be matched, so a line
+        typed right after start-up is not lost to DDS discovery.
         """
         deadline = time.monotonic() + wait_s
         while self.pub.get_subscription_count() == 0 and time.monotonic() < deadline:

@@ -25,20 +25,18 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile
-from std_msgs.msg import Bool, String
-from visualization_msgs.msg import MarkerArray
-
 from remove_nav import conversions
 from remove_nav.core.costmap import blind_depth_ahead, obstacle_layer_from_occupancy
 from remove_nav.core.executor import StepError
 from remove_nav.core.loop import HOLD_KEYS, HuskyEmbodiment, LoopConfig, RemoveLoop
 from remove_nav.core.policy import EnsemblePolicy, PolicyFileError
-from remove_nav.core.protocol import (ACTION_SEQUENCE_SCHEMA, Mode,
-                                      state_payload, through_indices, Topic)
+from remove_nav.core.protocol import ACTION_SEQUENCE_SCHEMA, Mode, state_payload, Topic
 from remove_nav.core.settings import setting
 from remove_nav.nodes import (age_check, Diagnostics, diagnostics_setting, navigators_check, OK,
                               Readers, Reasons, run_node, stop_before_exit, WARN)
 from remove_nav.params import declare_settings
+from std_msgs.msg import Bool, String
+from visualization_msgs.msg import MarkerArray
 
 
 @dataclasses.dataclass(frozen=True)
@@ -183,7 +181,7 @@ class PolicyNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def state(self) -> dict:
-        """The ``remove/state/v1`` payload."""
+        """Return the ``remove/state/v1`` payload."""
         loop = self.loop
         return state_payload(loop.mode, loop.mode_since, loop.mode_reason, loop.goal,
                              loop.steps, loop.instruction, loop.estop)
@@ -213,8 +211,9 @@ class PolicyNode(Node):
     # --- inputs --------------------------------------------------------------------------
     def _decode_costmap(self, msg):
         """
-        ``(obstacle layer, stamp)`` of a ``remove/costmap``; None for one that
-        cannot be used (said once): the last good map guards until it is stale.
+        Decode a ``remove/costmap`` into ``(obstacle layer, stamp)``; None if it cannot be used.
+
+        A map that cannot be used is said once: the last good map guards until it is stale.
         """
         cfg = self.costmap_config
         info = msg.info
@@ -223,8 +222,8 @@ class PolicyNode(Node):
             self.reasons.warn('costmap-shape', (
                 f'cost map ignored: it is {info.width} x {info.height} cells of '
                 f'{info.resolution:.4g} m, but the policy was trained on {cfg.size_cells} x '
-                f'{cfg.size_cells} of {cfg.resolution:.4g} m; set costmap_builder\'s costmap.* '
-                f'parameters to the policy\'s (its manifest lists them)'))
+                f"{cfg.size_cells} of {cfg.resolution:.4g} m; set costmap_builder's costmap.* "
+                f"parameters to the policy's (its manifest lists them)"))
             return None
         self.reasons.clear('costmap-shape')
         layer = self.reasons.accept('costmap-data', 'cost map', obstacle_layer_from_occupancy,
@@ -264,7 +263,7 @@ class PolicyNode(Node):
         return waiting
 
     def _map_due(self, now) -> bool:
-        """A scan was due by now and its map is on its way (it takes a few ms)."""
+        """Decide whether a scan was due by now and its map is on its way (it takes a few ms)."""
         period, last = self._scan_period, self._map[1]
         if period is None or last is None:
             return False
@@ -304,31 +303,23 @@ class PolicyNode(Node):
                                       conversions.parse_json_msg, msg, ACTION_SEQUENCE_SCHEMA)
         if payload is None:
             return
-        command, now = payload.get('command', 'execute'), self.now()
-        if command in ('cancel', 'stop'):
-            transition = self.loop.cancel(now)
+        try:
+            taken = self.loop.take_sequence(payload, self.now())
+        except StepError as exc:
+            self.get_logger().warn(f'action sequence refused: {exc}')
+            return
+        if taken.stop_now:
             self._send(self.loop.body.zero)
-            self._changed(transition)
-        elif command == 'resume':
-            self._changed(self.loop.resume(now))
-        elif command != 'execute':
-            self.get_logger().warn(f'action sequence ignored: unknown command {command!r}')
-        else:
-            try:
-                transition = self.loop.on_sequence(payload.get('steps', []), now,
-                                                   payload.get('instruction', ''),
-                                                   through_indices(payload))
-            except StepError as exc:
-                self.get_logger().warn(f'action sequence refused: {exc}')
-                return
-            self._changed(transition)
+        self._changed(taken.transition)
 
     # --- control -------------------------------------------------------------------------
     def _on_timer(self):
         """
-        One tick per control period; when a scan falls on this instant, the tick waits for
-        its map (``bench graph``: the command then follows the scan in a few ms, not a period
-        later), at most half a period of wall time.
+        Run one tick per control period, after the map of a scan that falls on this instant.
+
+        When a scan falls on this instant, the tick waits for its map (``bench graph``: the
+        command then follows the scan in a few ms, not a period later), at most half a period
+        of wall time.
         """
         # A tick still waiting (the wait did not end it) acts now, in this period's place.
         if not self._end_wait() and self._map_due(self.now()):

@@ -1,13 +1,12 @@
 """
-``uncertainty_monitor``: watches the epistemic-uncertainty stream and asks for help when it
-jumps.
+``uncertainty_monitor``: watches the epistemic-uncertainty stream and asks for help when it jumps.
 
 Subscribes ``remove/uncertainty`` (x = epistemic, nats), ``remove/state`` (transient local) and
 ``odom`` (for the pose in the request); publishes ``remove/help_request`` (JSON, schema
 ``remove/help_request/v1``) and ``remove/changepoint`` (``Vector3Stamped``: x the posterior
 probability of a recent changepoint, y and z the regime means before and after it [nats]), for
-plots. When to feed, reset and hold off the detector is :class:`~remove_nav.core.monitor.
-HelpMonitor`'s.
+plots. When to feed, reset and hold off the detector is
+:class:`~remove_nav.core.monitor.HelpMonitor`'s.
 """
 
 import dataclasses
@@ -17,14 +16,13 @@ from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
-from std_msgs.msg import String
-
 from remove_nav import conversions
 from remove_nav.core.monitor import HelpMonitor, MonitorConfig
 from remove_nav.core.protocol import Mode, STATE_SCHEMA, Topic
 from remove_nav.core.settings import setting
 from remove_nav.nodes import Diagnostics, diagnostics_setting, OK, Readers, Reasons, run_node
 from remove_nav.params import declare_settings
+from std_msgs.msg import String
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,7 +66,7 @@ class UncertaintyMonitorNode(Node):
 
     @property
     def mode(self):
-        """The robot's mode as last heard on ``remove/state`` (None before)."""
+        """Return the robot's mode as last heard on ``remove/state`` (None before)."""
         return self.monitor.mode
 
     @property

@@ -28,14 +28,15 @@ import numpy as np
 from remove_nav.core.costmap import CostmapBuilder, CostmapConfig
 from remove_nav.core.executor import told_distance
 from remove_nav.core.language.grounding import View
-from remove_nav.core.loop import CONTROL_HZ, HuskyEmbodiment, LoopConfig, RemoveLoop
+from remove_nav.core.loop import (CONTROL_HZ, ControlPeriod, HuskyEmbodiment, LoopConfig,
+                                  RemoveLoop)
 from remove_nav.core.monitor import HelpMonitor, MonitorConfig
-from remove_nav.core.protocol import Mode
+from remove_nav.core.protocol import action_sequence, Mode
 from remove_nav.core.safety import velocity_limit
 from remove_nav.core.transport import (obstacle_layer_as_sent, pose_as_sent, scan_as_sent,
                                        time_as_sent)
 from remove_sim.evaluation import nearest_obstacle
-from remove_sim.operator import REPLY_DELAY_S, ReplySchedule, ScriptedOperator
+from remove_sim.husky_operator import REPLY_DELAY_S, ReplySchedule, ScriptedOperator
 from remove_sim.world import HuskyWorld
 
 
@@ -125,11 +126,11 @@ def run_episode(world: HuskyWorld, policy, monitor: Optional[MonitorConfig] = No
     :param listen: False: no monitor at all (the policy alone, for calibration).
     :param phrasing: the scripted operator's words at an obstacle: ``metric`` (turns and
         metres) or ``grounded`` ("go around the crate on the left", left to the robot's cost
-        map); see :class:`~remove_sim.operator.ScriptedOperator`.
+        map); see :class:`~remove_sim.husky_operator.ScriptedOperator`.
     """
     config = config or LoopConfig()
     loop = RemoveLoop(HuskyEmbodiment(policy, config), config)
-    watcher = HelpMonitor(monitor) if listen else None
+    period = ControlPeriod(loop, HelpMonitor(monitor) if listen else None)
     sensing = _Sensing(world, loop.body.costmap, config.control_hz)
     sc = world.scenario
     operator = ScriptedOperator(sc.obstacles, world.goal, seed=seed, phrasing=phrasing)
@@ -139,13 +140,7 @@ def run_episode(world: HuskyWorld, policy, monitor: Optional[MonitorConfig] = No
     policy_distance = 0.0
     still = _Stillness(give_up_s)
     stuck = False
-
-    def changed(*transitions):
-        for transition in transitions:
-            if transition is not None and watcher is not None:
-                watcher.observe_mode(transition.mode)
-
-    changed(loop.set_goal(world.goal, 0.0))
+    period.set_goal(world.goal, 0.0)
     k = 0
     while not (world.collided or world.timed_out):
         t = time_as_sent(world.time)
@@ -160,27 +155,20 @@ def run_episode(world: HuskyWorld, policy, monitor: Optional[MonitorConfig] = No
         sensing.sense(k, t, pose)
         command, driving = loop.body.zero, False
         if k > 0:
-            tick = loop.step(t, pose, t, sensing.layer, sensing.stamp)
+            ran = period.run(t, pose, t, sensing.layer, sensing.stamp)
+            tick, asked = ran.tick, ran.request
             # Nothing sent: the base holds the last command, which was a stop.
             command = tick.command if tick.command is not None else loop.body.zero
             driving = tick.mode == Mode.NAVIGATING
-            changed(*tick.transitions)
-            asked = tick.help
-            out = tick.policy_output
-            if out is not None:
-                epistemic.append(out.epistemic)
-                update = watcher.update(out.epistemic, t, pose) if watcher else None
-                if update is not None and update.request is not None:
-                    transition = loop.on_help_request(update.request, t)
-                    changed(transition)
-                    asked = update.request if transition is not None else asked
+            if tick.policy_output is not None:
+                epistemic.append(tick.policy_output.epistemic)
             if asked is not None:
                 helps.append(HelpEvent(t, world.pose(), asked['reason'],
                                        nearest_obstacle(world, pose[0], pose[1])))
                 if translator is not None and len(helps) <= max_helps:
                     schedule.hear(asked, t)
             if translator is not None and schedule.due(t) and \
-                    _answer(loop, operator, translator, sensing, helps[-1], pose, t, changed):
+                    _answer(period, operator, translator, sensing, helps[-1], pose, t):
                 command = loop.body.zero     # the node sends zero at once on a stop
         before = world.distance_travelled
         world.step(*command, dt)
@@ -193,9 +181,9 @@ def run_episode(world: HuskyWorld, policy, monitor: Optional[MonitorConfig] = No
                          policy_distance)
 
 
-def _answer(loop, operator, translator, sensing, event, pose, t, changed) -> bool:
+def _answer(period, operator, translator, sensing, event, pose, t) -> bool:
     """
-    The person speaks; the language node translates; the policy takes the steps.
+    Let the person speak, the language node translate and the policy take the steps.
 
     :return: True when the words were a stop (the policy node stops the base at once).
     """
@@ -210,20 +198,27 @@ def _answer(loop, operator, translator, sensing, event, pose, t, changed) -> boo
     event.steps = translation.steps
     if translation.status != 'ok':
         return False
+    # What the language node would publish for these words, taken as the policy node takes it.
     if translation.command in ('stop', 'cancel'):
-        changed(loop.cancel(t))
-        return True
-    if translation.steps:
-        changed(loop.on_sequence(translation.steps, t, answer.text, translation.through))
+        command = 'cancel'
+    elif translation.steps:
+        command = 'execute'
+    else:
+        return False
+    taken = period.take(action_sequence(t, command, translation.steps, instruction=answer.text,
+                                        through=translation.through), t)
+    if command == 'execute':
         event.told_m = told_distance(translator.action_set, translation.steps)
-    return False
+    return taken.stop_now
 
 
 def drive_policy(world: HuskyWorld, policy, config: Optional[LoopConfig] = None
                  ) -> EpisodeResult:
     """
-    The policy alone, until goal, collision or the time limit: the loop with nobody listening,
-    no emergency stop and no progress watch (the calibration's obstacle-free driving).
+    Drive the policy alone, until goal, collision or the time limit.
+
+    This is the loop with nobody listening, no emergency stop and no progress watch (the
+    calibration's obstacle-free driving).
     """
     config = config or LoopConfig(estop_distance=0.0, progress_timeout_s=0.0)
     return run_episode(world, policy, config=config, listen=False)
@@ -246,8 +241,9 @@ def run_dwa_episode(world: HuskyWorld, config=None, seed: int = 0,
                     control_hz: float = CONTROL_HZ, goal_tolerance: float = 0.5,
                     give_up_s: float = 0.0) -> EpisodeResult:
     """
-    Drive one episode with the DWA baseline: scans into its grid at the LiDAR rate, one
-    decision per control period, no one to ask.
+    Drive one episode with the DWA baseline, which has no one to ask.
+
+    Scans go into its grid at the LiDAR rate; it decides once per control period.
 
     :param config: a :class:`~remove_nav.core.dwa.DWAConfig`; None: the defaults.
     :param seed: the world's seed, for the record.

@@ -1,7 +1,8 @@
 """
-The RE-MOVE loop in the grid world, for many maps at once: the Husky's loop and monitor
-(:class:`~remove_nav.core.loop.RemoveLoop`, :class:`~remove_nav.core.monitor.HelpMonitor`)
-with a grid embodiment.
+The RE-MOVE loop in the grid world, for many maps at once.
+
+The Husky's loop and monitor (:class:`~remove_nav.core.loop.RemoveLoop`,
+:class:`~remove_nav.core.monitor.HelpMonitor`) with a grid embodiment.
 
 Each tick: observation -> policy (action and epistemic uncertainty) -> the loop -> the
 monitor; a request acts from the next tick on, as in the graph. The scripted operator answers
@@ -21,9 +22,10 @@ import numpy as np
 
 from remove_nav.core.changepoint import ChangepointConfig
 from remove_nav.core.executor import FINISHED, normalise_steps, RUNNING, Step
-from remove_nav.core.loop import Decision, LoopConfig, NoMemory, RemoveLoop
+from remove_nav.core.loop import (ControlPeriod, Decision, LoopConfig, NO_POSE, NoMemory,
+                                  RemoveLoop)
 from remove_nav.core.monitor import HelpMonitor, MonitorConfig
-from remove_nav.core.protocol import Mode
+from remove_nav.core.protocol import action_sequence, Mode
 from remove_sim.gridworld import ACTIONS, Cell, GridMap, step
 from remove_sim.gridworld_operator import GridOperator
 
@@ -127,8 +129,10 @@ class GridStepExecutor:
 
 class GridEmbodiment:
     """
-    The grid agent for :class:`~remove_nav.core.loop.RemoveLoop`: cells for poses, moves for
-    commands; the batch runner hands it each tick's decision of the policy.
+    The grid agent for :class:`~remove_nav.core.loop.RemoveLoop`.
+
+    Cells for poses, moves for commands; the batch runner hands it each tick's decision of the
+    policy.
     """
 
     zero = None
@@ -166,57 +170,50 @@ class _Run:
         self.cell = grid_map.start
         self.body = GridEmbodiment(action_set)
         self.loop = RemoveLoop(self.body, GRID_LOOP)
-        self.monitor = HelpMonitor(monitor) if monitor is not None else None
+        self.period = ControlPeriod(self.loop,
+                                    HelpMonitor(monitor) if monitor is not None else None)
         self.operator = operator
         self.distance = grid_map.obstacle_distance()
         self.cells, self.epistemic, self.modes, self.helps = [self.cell], [], [], []
-        self.changed(self.loop.set_goal(grid_map.goal, 0.0))
+        self.period.set_goal(grid_map.goal, 0.0)
 
     @property
     def done(self) -> bool:
         return self.cell == self.map.goal
-
-    def changed(self, *transitions):
-        for transition in transitions:
-            if transition is not None and self.monitor is not None:
-                self.monitor.observe_mode(transition.mode)
 
     def tick(self, t, action, epistemic, translator, max_helps):
         self.epistemic.append(float(epistemic))
         move = ACTIONS[int(action)]
         self.body.decision = Decision(move, move, float(epistemic))
         executing = self.loop.mode == Mode.EXECUTING_FEEDBACK
-        tick = self.loop.step(t, self.cell, t, self.map, t)
-        self.changed(*tick.transitions)
+        ran = self.period.run(t, self.cell, t, self.map, t, request_pose=NO_POSE,
+                              may_ask=len(self.helps) < max_helps)
+        tick = ran.tick
         mode = 'feedback' if executing else 'policy'
-        out = tick.policy_output
-        update = self.monitor.update(out.epistemic, t) if out and self.monitor else None
-        if update is not None and update.request is not None and len(self.helps) < max_helps:
-            transition = self.loop.on_help_request(update.request, t)
-            self.changed(transition)
-            if transition is not None:
-                mode = 'asked'
-                self.ask(int(t), translator)
+        if ran.asked:
+            mode = 'asked'
+            self.ask(int(t), translator)
         self.modes.append(mode)
         if tick.command is not None:
             self.cell = step(self.map, self.cell, tick.command)
         self.cells.append(self.cell)
 
     def ask(self, t, translator):
-        """The operator answers at once; nobody answers without a translator."""
+        """Have the operator answer at once; nobody answers without a translator."""
         request = GridHelp(t, self.cell, float(self.distance[self.cell]))
         self.helps.append(request)
         if translator is None:
-            self.changed(self.loop.resume(t, 'nobody answered: the agent carries on'))
+            self.period.resume(t, 'nobody answered: the agent carries on')
             return
         answer = self.operator.answer(self.cell)
         translation = translator.translate(answer.text)
         request.instruction, request.status = answer.text, translation.status
         request.steps = translation.steps
         if translation.status == 'ok' and translation.steps:
-            self.changed(self.loop.on_sequence(translation.steps, t, answer.text))
+            self.period.take(action_sequence(t, 'execute', translation.steps,
+                                             instruction=answer.text), t)
         else:
-            self.changed(self.loop.resume(t, 'no steps in the answer: the agent carries on'))
+            self.period.resume(t, 'no steps in the answer: the agent carries on')
 
     def finish(self) -> GridEpisode:
         ticks = len(self.modes)

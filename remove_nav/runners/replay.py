@@ -1,5 +1,5 @@
 """
-The offline replay: when, and why, would RE-MOVE have asked for help on a recorded drive?
+The offline replay: when, and why, RE-MOVE would have asked for help on a recorded drive.
 
 No ROS needed (``remove-nav replay BAG``): the bag's scans and odometry go through the same steps
 as the live stack, on 20 Hz control ticks of the bag's time. At each tick the latest scan
@@ -35,21 +35,20 @@ import sys
 from typing import Callable, Dict, List, Optional, Tuple, Union
 
 import numpy as np
-import yaml
-
 from remove_nav.bags.reading import (latest_before, missing_topic_error, REPLAY_TOPICS,
                                      undecodable_topics)
-from remove_nav.core.costmap import (CostmapBuilder, costmap_to_occupancy_values, map_origin,
+from remove_nav.bags.runlog import (CostmapSnapshot, fill_poses, finish_path, HelpRequest,
+                                    LOG_TOPICS, read_recording, Recording, RunLog)
+from remove_nav.core.costmap import (costmap_to_occupancy_values, CostmapBuilder, map_origin,
                                      ScanError)
 from remove_nav.core.executor import StepError
-from remove_nav.core.loop import HuskyEmbodiment, LoopConfig, RemoveLoop
+from remove_nav.core.loop import ControlPeriod, HuskyEmbodiment, LoopConfig, RemoveLoop
 from remove_nav.core.monitor import HelpMonitor, MonitorConfig
 from remove_nav.core.paths import config_dir
-from remove_nav.core.protocol import through_indices
 from remove_nav.core.settings import ConfigError
 from remove_nav.core.transport import obstacle_layer_as_sent
-from remove_nav.bags.runlog import (CostmapSnapshot, fill_poses, finish_path, HelpRequest,
-                               LOG_TOPICS, read_recording, Recording, RunLog)
+import yaml
+
 
 @dataclasses.dataclass(frozen=True)
 class ReplaySettings:
@@ -76,7 +75,7 @@ class ReplaySettings:
     @classmethod
     def from_params(cls, path=None) -> 'ReplaySettings':
         """
-        The settings in a parameter file: ``config/remove_nav.yaml`` when ``path`` is None.
+        Read the settings in a parameter file: ``config/remove_nav.yaml`` when ``path`` is None.
 
         :raises ConfigError: naming the file and the bad entry.
         """
@@ -175,8 +174,9 @@ def replay_bag(path, goal=None, topics: Optional[Dict[str, str]] = None, policy=
 
 class _Replay:
     """
-    One offline pass over a :class:`~remove_nav.bags.runlog.Recording`: the bag's inputs drive
-    the same loop and monitor as live, on the policy's control ticks.
+    One offline pass over a :class:`~remove_nav.bags.runlog.Recording`.
+
+    The bag's inputs drive the same loop and monitor as live, on the policy's control ticks.
     """
 
     def __init__(self, rec: Recording, policy, settings: ReplaySettings, goal):
@@ -245,16 +245,15 @@ class _Replay:
         i = j = 0
 
         def changed(transition):
-            if transition is not None:
-                modes.append((transition.t, str(transition.mode), transition.reason))
-                monitor.observe_mode(transition.mode)
+            modes.append((transition.t, str(transition.mode), transition.reason))
 
+        period = ControlPeriod(loop, monitor, changed)
         if goal is not None:
-            changed(loop.set_goal(goal, float(self.tick_times[0])))
+            period.set_goal(goal, float(self.tick_times[0]))
         for k, tick in enumerate(self.tick_times):
             tick = float(tick)
             while j < len(self.answers) and self.answers[j][0] < tick - 1e-6:
-                changed(self._deliver(self.answers[j][1], self.answers[j][0]))
+                self._deliver(period, *self.answers[j])
                 j += 1
             scan = None
             while i < len(self.inputs) and self.inputs[i][0] <= tick + 1e-6:
@@ -266,52 +265,37 @@ class _Replay:
                     scan = value
                 elif self.fixed_goal is None:
                     goal = value
-                    changed(loop.set_goal(goal, t))
+                    period.set_goal(goal, t)
             if scan is not None and goal is not None:
                 layer = self._sense(scan, goal, rejected)
                 if layer is not None:
                     obstacle, obstacle_t = layer, scan[0]
             progress(k + 1, tick, len(self.log.help_requests))
-            result = loop.step(tick, odom, odom_t, obstacle, obstacle_t)
-            for transition in result.transitions:
-                changed(transition)
+            ran = period.run(tick, odom, odom_t, obstacle, obstacle_t)
+            result = ran.tick
             if result.hold is not None:
                 holds[result.hold[0]] = holds.get(result.hold[0], 0) + 1
             if result.decision is not None:
                 d = result.decision
                 samples.append((tick, d.epistemic, d.aleatoric, d.total))
-            request = result.help
-            if result.policy_output is not None:
-                update = monitor.update(result.policy_output.epistemic, tick, odom)
-                if update is not None and not update.result.rejected:
-                    changepoints.append((tick, update.result.changepoint_probability))
-                if update is not None and update.request is not None:
-                    transition = loop.on_help_request(update.request, tick)
-                    changed(transition)
-                    request = update.request if transition is not None else request
-            if request is not None:
-                self._record(request, tick, odom, obstacle, goal)
+            if ran.update is not None and not ran.update.result.rejected:
+                changepoints.append((tick, ran.update.result.changepoint_probability))
+            if ran.request is not None:
+                self._record(ran.request, tick, odom, obstacle, goal)
                 if self.answer_at_once:
-                    changed(loop.resume(tick, 'taken as answered at once (no operator in the '
-                                              'bag)'))
+                    period.resume(tick, 'taken as answered at once (no operator in the bag)')
         self._finish(samples, changepoints, modes, rejected, holds, goal)
 
-    def _deliver(self, payload, t):
-        """A recorded action sequence, as the policy node takes it."""
-        command = payload.get('command', 'execute')
-        if command in ('cancel', 'stop'):
-            return self.loop.cancel(t)
-        if command == 'resume':
-            return self.loop.resume(t)
+    @staticmethod
+    def _deliver(period, t, payload):
+        """Hand a recorded action sequence to the loop, as the policy node takes it."""
         try:
-            return self.loop.on_sequence(payload.get('steps', []), t,
-                                         payload.get('instruction', ''),
-                                         through_indices(payload))
+            period.take(payload, t)
         except StepError:
-            return None
+            pass                        # refused live too: nothing changed
 
     def _sense(self, scan, goal, rejected):
-        """The cost map builder on one scan -> the obstacle layer the policy receives."""
+        """Run the cost map builder on one scan -> the obstacle layer the policy receives."""
         settings = self.settings
         scan_t, arrays, scan_odom = scan
         if scan_odom is None or abs(scan_t - scan_odom[0]) > settings.scan_odom_timeout_s:
@@ -367,12 +351,12 @@ class _Replay:
         log.notes.append(f'inputs: scan from {rec.topics["scan"]}, odometry from '
                          f'{rec.topics["odom"]}; goal {self.goal_words}')
         if self.delayed_scans:
-            log.notes.append(f'{self.delayed_scans} scan(s) used when the recorded run\'s '
+            log.notes.append(f"{self.delayed_scans} scan(s) used when the recorded run's "
                              f'cost map of them arrived ({rec.topics["costmap"]}), as live')
         log.notes.append(
             'no operator in the bag (no remove/state, no remove/action_sequence): each request '
             'was taken as answered at once, and the policy drove on' if self.answer_at_once
-            else f'the recorded operator\'s {len(self.answers)} action sequence(s) reached the '
+            else f"the recorded operator's {len(self.answers)} action sequence(s) reached the "
                  'loop when they reached the live policy (remove/action_sequence)')
         stale = sum(holds.values())
         if stale:

@@ -53,7 +53,7 @@ class ReplySchedule:
         self._due: Optional[float] = None
 
     def hear(self, request: dict, t: float) -> bool:
-        """A help request heard at ``t`` [s]; False when it was heard before."""
+        """Hear a help request at ``t`` [s]; False when it was heard before."""
         key = request.get('stamp')
         if key in self._heard:
             return False
@@ -62,7 +62,7 @@ class ReplySchedule:
         return True
 
     def due(self, t: float) -> bool:
-        """True once, at the first ``t`` [s] when the answer is due."""
+        """Tell whether the answer is due: True once, at the first ``t`` [s] when it is."""
         # Times come from stamps of whole nanoseconds: compare with a margin.
         if self._due is None or t + 1e-6 < self._due:
             return False
@@ -113,9 +113,10 @@ class ScriptedOperator:
 
     def _blocked(self, a, b, clearance=ROBOT_CLEARANCE, solid_only=True) -> Optional[Obstacle]:
         """
-        The first obstacle within ``clearance`` of segment a->b (None: clear). A robot that
-        stopped closer than that to something may still move off along a segment that never
-        takes it closer.
+        Return the first obstacle within ``clearance`` of segment a->b (None: clear).
+
+        A robot that stopped closer than that to something may still move off along a segment
+        that never takes it closer.
         """
         length = math.hypot(b[0] - a[0], b[1] - a[1])
         n = max(2, int(length / 0.1) + 1)
@@ -129,7 +130,7 @@ class ScriptedOperator:
         return None
 
     def _first_in_way(self, pose):
-        """The first obstacle on the straight way to the goal, and the distance to it."""
+        """Find the first obstacle on the straight way to the goal, and the distance to it."""
         x, y, _ = pose
         gx, gy = self.goal
         length = math.hypot(gx - x, gy - y)
@@ -157,9 +158,7 @@ class ScriptedOperator:
         return f'{turn}, then {go}' if turn else go
 
     def answer(self, pose) -> Answer:
-        """
-        The instruction for a robot at ``pose`` = ``(x, y, yaw)`` [m, m, rad] that asked.
-        """
+        """Give the instruction for a robot at ``pose`` ``(x, y, yaw)`` [m, m, rad] that asked."""
         x, y, yaw = pose
         gx, gy = self.goal
         to_goal = math.degrees(math.atan2(gy - y, gx - x) - yaw)
@@ -178,7 +177,7 @@ class ScriptedOperator:
         return self._grounded(answer, pose, obstacle) if self.phrasing == 'grounded' else answer
 
     def _grounded(self, answer: Answer, pose, obstacle) -> Answer:
-        """The answer in words about the obstacle, the metric one kept as the fallback."""
+        """Put the answer in words about the obstacle, the metric one kept as the fallback."""
         name = answer.obstacle
         if answer.case == 'through':
             # Facing a way through first when the metric answer turns.
@@ -217,9 +216,11 @@ class ScriptedOperator:
 
     def _around(self, pose, obstacle, name) -> Answer:
         """
-        Past a solid obstacle: the smallest turn and shortest drive (at most ``MAX_TOLD``)
-        after which the way on to the goal is clear of it; the policy drives that way. When no
-        short move clears it, the move that leaves the longest clear way on.
+        Past a solid obstacle: the smallest turn and shortest drive that clear the way on.
+
+        The drive is at most ``MAX_TOLD``; after it the way on to the goal is clear of the
+        obstacle, and the policy drives that way. When no short move clears it, the move that
+        leaves the longest clear way on.
         """
         x, y, yaw = pose
         best = None
@@ -247,6 +248,8 @@ class ScriptedOperator:
 
     def _clear_way(self, start, heading):
         """
+        Return how far and with how much room the way on from ``start`` stays clear.
+
         ``(how far [m, to HORIZON], least room [m])`` the way on from ``start`` (facing
         ``heading``, at rest) stays clear by ``PASS_CLEARANCE``, driven as the policy drives:
         a goal seeker that turns toward the goal at the rates of its actions, under the
