@@ -149,8 +149,8 @@ def generate_launch_description():
             description='sensor_msgs/LaserScan, e.g. sensors/lidar2d_0/scan'),
         DeclareLaunchArgument(
             'goal_topic', default_value='goal_pose',
-            description="geometry_msgs/PoseStamped goals in odom; e.g. remove/goal_pose beside "
-                        "Nav2, whose bt_navigator also takes goal_pose"),
+            description='geometry_msgs/PoseStamped goals in odom; e.g. remove/goal_pose beside '
+                        'Nav2, whose bt_navigator also takes goal_pose'),
         DeclareLaunchArgument(
             'log_level', default_value='info',
             choices=['debug', 'info', 'warn', 'error', 'fatal'],

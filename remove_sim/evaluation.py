@@ -1,6 +1,8 @@
 """
-What the simulated world knows that the robot does not: distances to its obstacles, and the
-views of the novelty calibration sets (the expert driving up to each obstacle).
+What the simulated world knows that the robot does not: obstacle distances, calibration views.
+
+The distances are to its obstacles; the views are those of the novelty calibration sets (the
+expert driving up to each obstacle).
 
 Driving the policy itself is the application's: :mod:`remove_nav.runners.episode`.
 """
@@ -43,7 +45,7 @@ def obstacle_views(scenarios: Sequence[str] = OBSTACLE_SCENARIOS, seeds: Sequenc
                    costmap: Optional[CostmapConfig] = None, control_hz: float = 10.0
                    ) -> NoveltySet:
     """
-    What the robot sees driving at the obstacles of the obstacle scenarios.
+    Collect what the robot sees driving at the obstacles of the obstacle scenarios.
 
     The goal-seeking expert ignores obstacles, so it drives up to (or through, or into) each
     one: every distance from far to touching is represented.

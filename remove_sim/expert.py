@@ -30,13 +30,15 @@ class GoalSeeker:
 
     @classmethod
     def varied(cls, rng: np.random.Generator) -> 'GoalSeeker':
-        """An expert with gains drawn around the defaults, for varied demonstrations."""
+        """Make an expert with gains drawn around the defaults, for varied demonstrations."""
         return cls(heading_gain=float(rng.uniform(1.0, 2.5)), max_v=float(rng.uniform(0.6, 0.9)),
                    slow_radius=float(rng.uniform(1.0, 2.0)),
                    turn_in_place_error=math.radians(float(rng.uniform(45.0, 80.0))))
 
     def command(self, pose, goal):
         """
+        Steer from ``pose`` towards ``goal``: turn in place when far off the heading, else drive.
+
         :param pose: ``(x, y, yaw)`` [m, m, rad]; :param goal: ``(x, y)`` [m].
         :return: ``(v, omega)`` [m/s, rad/s].
         """

@@ -31,7 +31,7 @@ Cell = Tuple[int, int]
 
 
 def move(cell: Cell, action: str) -> Cell:
-    """The cell one ``action`` away (walls not considered)."""
+    """Return the cell one ``action`` away (walls not considered)."""
     dr, dc = _DELTA[action]
     return cell[0] + dr, cell[1] + dc
 
@@ -89,7 +89,7 @@ class GridMap:
 
     def grid(self, agent: Cell, with_obstacles: bool = True) -> np.ndarray:
         """
-        The map as the paper's cell values, with the agent and the goal on it.
+        Return the map as the paper's cell values, with the agent and the goal on it.
 
         :param with_obstacles: False draws the map as it was in training (unseen obstacles
             left out): the global part of the partial-global observation.
@@ -153,7 +153,7 @@ def dijkstra(blocked: np.ndarray, goal: Cell) -> np.ndarray:
 
 
 def optimal_actions(distance: np.ndarray, cell: Cell) -> List[str]:
-    """The actions that go one cell closer to the goal (several where paths tie)."""
+    """Return the actions that go one cell closer to the goal (several where paths tie)."""
     here = distance[cell]
     return [name for name, dr, dc in MOVES
             if distance[cell[0] + dr, cell[1] + dc] == here - 1.0]
@@ -162,7 +162,7 @@ def optimal_actions(distance: np.ndarray, cell: Cell) -> List[str]:
 def shortest_path(grid_map: GridMap, start: Optional[Cell] = None, with_obstacles: bool = True,
                   rng: Optional[np.random.Generator] = None) -> Tuple[List[Cell], List[str]]:
     """
-    A Dijkstra shortest path from ``start`` (default: the map's) to the goal.
+    Find a Dijkstra shortest path from ``start`` (default: the map's) to the goal.
 
     :param rng: breaks ties between equally short moves at random; None takes the first in
         action order, so the path is reproducible.
@@ -189,7 +189,7 @@ def _random_inner_cell(size: int, rng: np.random.Generator) -> Cell:
 
 
 def training_map(size: int, rng: np.random.Generator, min_distance: int = 2) -> GridMap:
-    """An obstacle-free map with a random start and a random goal ``min_distance`` apart."""
+    """Make an obstacle-free map with a random start and a random goal ``min_distance`` apart."""
     while True:
         start, goal = _random_inner_cell(size, rng), _random_inner_cell(size, rng)
         if abs(start[0] - goal[0]) + abs(start[1] - goal[1]) >= min_distance:
@@ -206,7 +206,7 @@ def _rotate(cell: Tuple[int, int], size: int, quarter_turns: int) -> Tuple[int, 
 
 def obstacle_map(size: int, rng: np.random.Generator) -> GridMap:
     """
-    A map with one unseen obstacle, a wall segment across the way from start to goal.
+    Make a map with one unseen obstacle, a wall segment across the way from start to goal.
 
     Built for a goal below the start, then turned by a random multiple of 90 degrees: start in
     the top rows, goal in the bottom rows at most 2 columns to the side, and a horizontal

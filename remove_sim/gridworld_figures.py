@@ -8,8 +8,8 @@ The grid-world study's figures, in the form the paper shows them (PAPER.md secti
 - ``gridworld_visual.png``: the visual world and the CNNs' uncertainty along a path with the
   obstacle in the image and with it taken out.
 
-Each function takes the study (``remove_nav.runners.gridworld_study.Study``) and a path; matplotlib is only
-imported here, with the Agg backend.
+Each function takes the study (``remove_nav.runners.gridworld_study.Study``) and a path;
+matplotlib is only imported here, with the Agg backend.
 """
 
 import pathlib
@@ -54,8 +54,11 @@ def _pick(study, space, prefer=('random_forest', 'cnn_mc_dropout')):
 
 
 def draw_trajectories(study, path, maps=3, model=None):
-    """Draw the goal-conditioned policy's trajectories with and without feedback (``model``:
-    that model's, else the forest's)."""
+    """
+    Draw the goal-conditioned policy's trajectories with and without feedback.
+
+    :param model: draw that model's; None: the forest's.
+    """
     trained = (study.trained.get(('goal_conditioned', model)) if model else None) \
         or _pick(study, 'goal_conditioned') or next(iter(study.trained.values()))
     n = min(maps, len(study.evaluation_maps))
@@ -130,7 +133,7 @@ def draw_uncertainty(study, path, map_index=0):
 
 
 def draw_uncertainty_maps(study, path, map_index=0):
-    """The epistemic uncertainty with the agent on each free cell of one map."""
+    """Draw the epistemic uncertainty with the agent on each free cell of one map."""
     spaces = list(dict.fromkeys(k[0] for k in study.trained))
     models = list(dict.fromkeys(k[1] for k in study.trained))
     grid_map = study.evaluation_maps[map_index]
@@ -166,7 +169,7 @@ def draw_uncertainty_maps(study, path, map_index=0):
 
 
 def draw_visual(study, path, map_index=0):
-    """The visual world, and the CNNs' uncertainty with and without the obstacle in view."""
+    """Draw the visual world, and the CNNs' uncertainty with and without the obstacle in view."""
     cnns = [study.trained[k] for k in study.trained
             if k[1].startswith('cnn') and k[0] in ('goal_conditioned', 'global')]
     grid_map = study.evaluation_maps[map_index]

@@ -35,14 +35,14 @@ def _check_space(space: str):
 
 
 def local_window(grid: np.ndarray, cell: Cell, window: int) -> np.ndarray:
-    """The ``window x window`` cells centred on ``cell`` (``window`` odd, at most 5)."""
+    """Return the ``window x window`` cells centred on ``cell`` (``window`` odd, at most 5)."""
     half = window // 2
     return grid[cell[0] - half:cell[0] + half + 1, cell[1] - half:cell[1] + half + 1]
 
 
 def goal_vector(grid_map: GridMap, cell: Cell) -> np.ndarray:
     """
-    The goal's offset and distance from ``cell``.
+    Return the goal's offset and distance from ``cell``.
 
     :return: ``(3,)`` float32: rows and columns to the goal (down and right positive) and the
         Manhattan distance [cells].
@@ -119,7 +119,7 @@ class Observer:
     def __init__(self, space: str, visual: bool = False, window: int = 5):
         _check_space(space)
         if window not in (1, 3, 5):
-            raise ValueError(f'window L\' must be 1, 3 or 5 cells, got {window!r}')
+            raise ValueError(f"window L' must be 1, 3 or 5 cells, got {window!r}")
         self.space, self.visual, self.window = space, visual, window
 
     def __call__(self, grid_map: GridMap, cell: Cell) -> Observation:

@@ -91,7 +91,7 @@ class GridOperator:
         return not box.any() and self._obstacle_distance[cell] > self.view
 
     def answer(self, cell: Cell) -> Answer:
-        """The instruction for an agent at ``cell`` that asked for help."""
+        """Give the instruction for an agent at ``cell`` that asked for help."""
         path, actions = shortest_path(self.map, start=cell)
         if self.past(cell):
             case, actions = 'clear', actions[:CLEAR_MOVES]

@@ -33,10 +33,9 @@ import pathlib
 from typing import Optional, Tuple
 
 import numpy as np
-import yaml
-
 from remove_nav.core.paths import config_dir
 from remove_nav.core.settings import ConfigError
+import yaml
 
 SHAPES = ('box', 'cylinder', 'wall')
 KINDS = ('solid', 'pliable')
@@ -56,7 +55,9 @@ class Pose2D:
 @dataclasses.dataclass(frozen=True)
 class LidarSpec:
     """
-    A planar LiDAR. ``height`` is the scan plane above the ground [m]; angles are REP-103.
+    A planar LiDAR.
+
+    ``height`` is the scan plane above the ground [m]; angles are REP-103.
     ``drop_close``: a return closer than ``range_min`` reads +inf, as a driver that filters
     them out gives it (a Velodyne's ``min_range`` 0.9 m through velodyne_laserscan), not
     REP-117's -inf ("something too close").
@@ -89,7 +90,9 @@ class LidarSpec:
 @dataclasses.dataclass(frozen=True)
 class Obstacle:
     """
-    One obstacle. Boxes and walls are boxes (a wall is given by its end points); ``size`` is
+    One obstacle.
+
+    Boxes and walls are boxes (a wall is given by its end points); ``size`` is
     ``(length_x, width_y, height)`` in the obstacle's frame, rotated by ``yaw``.
     """
 
@@ -156,7 +159,7 @@ class Scenario:
 
     def sample(self, seed: Optional[int]) -> 'Scenario':
         """
-        The concrete scenario for ``seed``: start, goal and obstacles jittered as configured.
+        Draw the concrete scenario for ``seed``: start, goal and obstacles jittered as configured.
 
         ``seed=None`` returns the scenario as written. The result has no randomisation left.
         """

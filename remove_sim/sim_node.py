@@ -16,7 +16,6 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile
-
 from remove_nav import conversions
 from remove_nav.core.protocol import SIM_STATUS_SCHEMA, STATE_SCHEMA, Topic
 from remove_nav.core.settings import ConfigError, setting, Settings
@@ -27,7 +26,6 @@ from remove_nav.params import declare_settings
 from remove_sim.husky_operator import REPLY_DELAY_S, ReplySchedule, ScriptedOperator
 from remove_sim.scenario import load_scenario
 from remove_sim.world import HuskyConfig, HuskyWorld
-
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String

@@ -60,10 +60,11 @@ RAY_MASK = GROUP_SOLID | GROUP_PLIABLE
 @dataclasses.dataclass(frozen=True)
 class HuskyConfig(Settings):
     """
-    The simulated Clearpath Husky A200, with the values of Clearpath's ROS 2 Jazzy controller
-    (``clearpath_control/config/a200/control/diff_4wd.yaml``: ``wheel_separation`` 0.555,
-    ``wheel_separation_multiplier`` 1.875, ``wheel_radius`` 0.1651, ``linear.x`` and
-    ``angular.z`` ``max_velocity`` 1.0 and ``max_acceleration`` 1.0).
+    The simulated Clearpath Husky A200, with the values of Clearpath's ROS 2 Jazzy controller.
+
+    They are those of ``clearpath_control/config/a200/control/diff_4wd.yaml``:
+    ``wheel_separation`` 0.555, ``wheel_separation_multiplier`` 1.875, ``wheel_radius`` 0.1651,
+    ``linear.x`` and ``angular.z`` ``max_velocity`` 1.0 and ``max_acceleration`` 1.0.
 
     ``diff_drive_controller`` turns a command into wheel speeds with the separation times its
     multiplier (1.04 m: a skid-steer base slips as it turns, so its wheels must turn faster
@@ -79,7 +80,7 @@ class HuskyConfig(Settings):
     max_angular_accel: float = setting(
         husky.MAX_ANGULAR_ACCEL, 'Angular acceleration limit [rad/s^2].', low=0.1, high=40.0)
     wheel_separation: float = setting(
-        husky.WHEEL_SEPARATION, "Distance between left and right wheels [m] "
+        husky.WHEEL_SEPARATION, 'Distance between left and right wheels [m] '
         "(diff_drive_controller's wheel_separation).", low=0.1, high=2.0)
     wheel_separation_multiplier: float = setting(
         husky.WHEEL_SEPARATION_MULTIPLIER, 'Skid-steer slip: the controller turns a command '
@@ -96,7 +97,7 @@ class HuskyConfig(Settings):
 
     @property
     def track(self) -> float:
-        """The separation the controller computes wheel speeds with [m]: 1.04 for the A200."""
+        """Return the separation the controller computes wheel speeds by [m]: 1.04 for the A200."""
         return self.wheel_separation * self.wheel_separation_multiplier
 
     @property

@@ -1,7 +1,6 @@
-"""Every benchmark's ``--json`` goes through one writer, which makes the folders it names."""
+"""Every JSON file the product writes goes through one writer, which makes the folders."""
 
 import json
-import pathlib
 
 from conftest import REPO
 from remove_nav.benchmarks import costmap
@@ -13,9 +12,13 @@ def test_json_into_a_folder_that_does_not_exist_yet(tmp_path):
     assert json.loads(out.read_text()) == json.loads(json.dumps(result))
 
 
-def test_no_benchmark_writes_its_json_another_way():
-    folder = REPO / 'remove_nav' / 'benchmarks'
-    others = [p.name for p in sorted(folder.glob('*.py')) if p.name != '__init__.py'
-              and ('json.dump' in p.read_text() or 'open(args.json' in p.read_text())]
+def test_no_module_writes_a_json_file_another_way():
+    # Files only: payloads on topics (protocol.encode) and the LLM worker's pipe are not files.
+    writers = ('json.dump(', 'write_text(json.dumps', 'open(args.json')
+    writer = REPO / 'remove_nav' / 'core' / 'paths.py'
+    product = [p for package in ('remove_nav', 'remove_sim')
+               for p in sorted((REPO / package).rglob('*.py')) if p != writer]
+    others = [str(p.relative_to(REPO)) for p in product
+              if any(w in p.read_text() for w in writers)]
     assert others == []
-    assert pathlib.Path(folder / '__init__.py').read_text().count('json.dumps') == 1
+    assert writer.read_text().count('write_text(json.dumps') == 1

@@ -73,7 +73,11 @@ def play_bag(path, rate: float = 1.0, topics: Optional[Dict[str, str]] = None,
 
 
 def _publishers(node, counts, roles, all_topics, log) -> Dict[str, tuple]:
-    """``{stored topic: (publisher, live name)}``: the inputs renamed, clock and tf as they are."""
+    """
+    Make the publishers: ``{stored topic: (publisher, live name)}``.
+
+    The inputs are renamed, clock and tf kept as they are.
+    """
     from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile
 
     live_name = {roles['scan']: 'scan', roles['odom']: 'odom', roles['goal']: 'goal_pose'}
@@ -169,7 +173,7 @@ def _play(path, publishers, pace: _Pace, clock: Optional[_Clock]) -> Dict[str, i
 
 
 def _last_pose(path, odom_topic):
-    """The last odometry (x, y) of the bag, or None."""
+    """Return the last odometry (x, y) of the bag, or None."""
     last = None
     for _, _, msg in read_messages(path, [odom_topic]):
         last = odometry_pose(msg)[:2]

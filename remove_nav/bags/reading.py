@@ -118,7 +118,7 @@ def _open_failure(bag, exc) -> BagError:
 @contextlib.contextmanager
 def open_bag(path):
     """
-    An opened ``rosbags.highlevel.AnyReader`` over a rosbag2 folder or file.
+    Open a ``rosbags.highlevel.AnyReader`` over a rosbag2 folder or file.
 
     Types the bag stores no definition for are taken from the ROS 2 Jazzy standard messages
     when they are among them (older bags store none); others cannot be decoded.
@@ -171,7 +171,7 @@ def _names_in(value):
 
 
 def decodable(reader, msgtype: str) -> bool:
-    """True when an opened reader can deserialize messages of ``msgtype``."""
+    """Tell whether an opened reader can deserialize messages of ``msgtype``."""
     return msgtype in reader.typestore.fielddefs
 
 
@@ -209,7 +209,7 @@ def describe_topics(counts: Dict[str, Tuple[str, int]]) -> str:
 def missing_topic_error(path, topic: str, skipped: Optional[dict] = None,
                         option: str = '') -> BagError:
     """
-    The error for a bag without messages on a topic it needs, listing what the bag holds.
+    Return the error for a bag without messages on a topic it needs, listing what it holds.
 
     :param option: the command-line option that names the topic, suggested in the message.
     """
@@ -315,7 +315,7 @@ def read_raw(path, topics: Optional[Sequence[str]] = None
 
 
 def header_seconds(msg) -> float:
-    """The header stamp of a message [s]."""
+    """Return the header stamp of a message [s]."""
     stamp = msg.header.stamp
     return stamp.sec + stamp.nanosec * 1e-9
 
@@ -349,7 +349,7 @@ class RunClock:
 
     @property
     def description(self) -> str:
-        return ('sim time from /clock (messages ordered by the bag\'s receive time)'
+        return ("sim time from /clock (messages ordered by the bag's receive time)"
                 if self.sim else 'bag receive time (wall clock), seconds since the first '
                                  'message')
 
@@ -369,7 +369,7 @@ class RunClock:
 
 
 def run_clock(path, clock_topic: str = '/clock') -> RunClock:
-    """The :class:`RunClock` of a bag: sim time when it holds ``clock_topic``."""
+    """Return the :class:`RunClock` of a bag: sim time when it holds ``clock_topic``."""
     with open_bag(path) as reader:
         start = reader.start_time if reader.connections else 0
     receive, values = [], []

@@ -33,7 +33,7 @@ _DEPTH = 100
 
 
 def message_class(msgtype: str):
-    """The Python class of ``pkg/msg/Name`` (or ``pkg/Name``); None if it is not installed."""
+    """Return the Python class of ``pkg/msg/Name`` (or ``pkg/Name``); None if not installed."""
     package, _, name = msgtype.replace('/msg/', '/').partition('/')
     try:
         return getattr(importlib.import_module(f'{package}.msg'), name)
@@ -266,7 +266,11 @@ class BagRecorder:
 
 
 def bag_qos(profile):
-    """An rclpy ``QoSProfile`` as rosbag2's metadata stores an offered QoS (``rosbags`` Qos)."""
+    """
+    Convert an rclpy ``QoSProfile`` as rosbag2's metadata stores an offered QoS.
+
+    The result is a ``rosbags`` Qos.
+    """
     from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
                                     QosReliability, QosTime)
 

@@ -2,8 +2,8 @@
 The run report: what a RE-MOVE run (live, or replayed from a bag) did, in words and pictures.
 
 :class:`RunLog` gathers the time series and events of a run from a rosbag2 of its topics
-(:meth:`RunLog.from_bag`; :mod:`remove_nav.runners.replay` builds one by running the stack offline);
-:func:`write_report` turns it into ``report.md`` with plots:
+(:meth:`RunLog.from_bag`; :mod:`remove_nav.runners.replay` builds one by running the stack
+offline); :func:`write_report` turns it into ``report.md`` with plots:
 
 - ``map.png``: the path coloured by who was driving (the policy, nobody while waiting for
   help, the operator's steps), the obstacles (solid grey, pliable orange and hatched), start,
@@ -16,18 +16,18 @@ The run's data model and reading a bag are :mod:`remove_nav.bags.runlog`'s. Need
 matplotlib, never rclpy.
 """
 
-import json
 import math
 import pathlib
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
+from remove_nav.bags.runlog import (CostmapSnapshot, EXECUTING_FEEDBACK, finite_number,
+                                    GOAL_REACHED, HelpRequest, IDLE, NAVIGATING, RunLog, UNKNOWN,
+                                    WAITING_FOR_HELP)
 from remove_nav.core import husky
 from remove_nav.core.monitor import CALIBRATED
-from remove_nav.bags.runlog import (CostmapSnapshot, EXECUTING_FEEDBACK, finite_number, GOAL_REACHED,
-                               HelpRequest, IDLE, NAVIGATING, RunLog, UNKNOWN,
-                               WAITING_FOR_HELP)
+from remove_nav.core.paths import write_json
 
 # Who drives in each mode, as the map and the uncertainty plot draw it.
 MODE_STYLE = {
@@ -111,10 +111,10 @@ def _rise_words(request: HelpRequest) -> str:
 # --- plots ------------------------------------------------------------------------------
 
 def _save_with_legend(fig, handles, path):
-    """The legend below the axes, then the file; Noble's matplotlib 3.6 has no 'outside'."""
+    """Put the legend below the axes, then save; Noble's matplotlib 3.6 has no 'outside'."""
     tight = {}
     if handles:
-        style = dict(handles=handles, ncol=min(4, len(handles)), fontsize=9, frameon=False)
+        style = {'handles': handles, 'ncol': min(4, len(handles)), 'fontsize': 9, 'frameon': False}
         try:
             fig.legend(loc='outside lower center', **style)
         except ValueError:
@@ -129,7 +129,7 @@ def _figure(width, height):
 
 
 def _resolve_scenario(scenario, log: RunLog, notes: List[str]):
-    """A Scenario from an object, a name or path, or the log's scenario name; None if none."""
+    """Find the Scenario from an object, a name or path, or the log's scenario name; or None."""
     from remove_sim.scenario import load_scenario, ScenarioError
     if scenario is None and log.scenario:
         try:
@@ -149,15 +149,34 @@ def _resolve_scenario(scenario, log: RunLog, notes: List[str]):
 
 def plot_map(log: RunLog, path, scenario=None):
     """``map.png``: obstacles, the path coloured by mode, start, goal, numbered requests."""
-    from matplotlib.collections import LineCollection
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Circle, Patch, Polygon
+    obstacles = list(scenario.obstacles) if scenario is not None else []
+    x0, x1, y0, y1 = _map_bounds(log, obstacles)
+    width = 10.0
+    height = float(np.clip(width * (y1 - y0) / (x1 - x0) + 1.2, 3.8, 9.0))
+    fig = _figure(width, height)
+    ax = fig.add_subplot()
+    handles = []
+    _draw_scan_points(ax, log, handles)
+    _draw_obstacles(ax, obstacles, handles)
+    _draw_path(ax, log, handles)
+    _draw_start_and_goal(ax, log, scenario, handles)
+    _draw_collision_and_requests(ax, log, handles)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_aspect('equal', adjustable='box')
+    ax.grid(True, alpha=0.3)
+    ax.set_xlabel('x [m] (odom frame)')
+    ax.set_ylabel('y [m] (odom frame)')
+    ax.set_title(_title(log))
+    _save_with_legend(fig, handles, path)
 
+
+def _map_bounds(log: RunLog, obstacles) -> tuple:
+    """Return the map's ``(x0, x1, y0, y1)`` [m]: the path, goal and obstacles with a margin."""
     xs, ys = list(log.poses[:, 0]), list(log.poses[:, 1])
     if log.goal is not None:
         xs.append(log.goal[0])
         ys.append(log.goal[1])
-    obstacles = list(scenario.obstacles) if scenario is not None else []
     for ob in obstacles:
         fp = ob.footprint()
         xs += list(fp[:, 0])
@@ -173,16 +192,21 @@ def plot_map(log: RunLog, path, scenario=None):
     if (y1 - y0) < 0.35 * (x1 - x0):
         mid, half = 0.5 * (y0 + y1), 0.175 * (x1 - x0)
         y0, y1 = mid - half, mid + half
-    width = 10.0
-    height = float(np.clip(width * (y1 - y0) / (x1 - x0) + 1.2, 3.8, 9.0))
-    fig = _figure(width, height)
-    ax = fig.add_subplot()
-    handles = []
+    return x0, x1, y0, y1
+
+
+def _draw_scan_points(ax, log: RunLog, handles: list):
+    from matplotlib.lines import Line2D
     if len(log.scan_points):
         ax.scatter(log.scan_points[:, 0], log.scan_points[:, 1], s=1.5, c='#a0a0a0',
                    linewidths=0, zorder=2.5, rasterized=True)
         handles.append(Line2D([], [], ls='', marker='.', color='#b0b0b0',
                               label='LiDAR returns'))
+
+
+def _draw_obstacles(ax, obstacles, handles: list):
+    """Draw the scenario's obstacles, solid grey or pliable orange and hatched, with names."""
+    from matplotlib.patches import Patch, Polygon
     kinds = set()
     for ob in obstacles:
         fp = ob.footprint()
@@ -197,14 +221,20 @@ def plot_map(log: RunLog, path, scenario=None):
             cx, top = float(fp[:, 0].mean()), float(fp[:, 1].max())
             ax.annotate(ob.name.replace('_', ' '), (cx, top), xytext=(0, 4),
                         textcoords='offset points', ha='center', va='bottom', fontsize=9,
-                        zorder=6, bbox=dict(boxstyle='round,pad=0.15', fc='white', ec='none',
-                                            alpha=0.8))
+                        zorder=6, bbox={'boxstyle': 'round,pad=0.15', 'fc': 'white',
+                                        'ec': 'none', 'alpha': 0.8})
     if 'solid' in kinds:
         handles.append(Patch(facecolor=SOLID_COLOUR, edgecolor='#333333',
                              label='solid obstacle'))
     if 'pliable' in kinds:
         handles.append(Patch(facecolor=PLIABLE_COLOUR, alpha=0.35, edgecolor=PLIABLE_COLOUR,
                              hatch='///', label='pliable (seen by the LiDAR, passable)'))
+
+
+def _draw_path(ax, log: RunLog, handles: list):
+    """Draw the path coloured by who was driving; a legend entry per mode that moved."""
+    from matplotlib.collections import LineCollection
+    from matplotlib.lines import Line2D
     if len(log.poses) > 1:
         xy = log.poses[:, :2]
         segments = np.stack([xy[:-1], xy[1:]], axis=1)
@@ -219,11 +249,17 @@ def plot_map(log: RunLog, path, scenario=None):
             if driven > 0.25 and mode != IDLE:
                 handles.append(Line2D([], [], color=MODE_STYLE[mode][0], lw=2.6,
                                       label=MODE_STYLE[mode][1]))
+
+
+def _draw_start_and_goal(ax, log: RunLog, scenario, handles: list):
+    """Draw the start with its heading, and the goal with its tolerance circle."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Circle
     if log.start is not None:
         sx, sy, syaw = log.start
         ax.plot(sx, sy, 'o', ms=10, mfc='white', mec='black', mew=2, zorder=5)
         ax.annotate('', (sx + 0.7 * math.cos(syaw), sy + 0.7 * math.sin(syaw)), (sx, sy),
-                    arrowprops=dict(arrowstyle='->', lw=1.5, color='black'), zorder=5)
+                    arrowprops={'arrowstyle': '->', 'lw': 1.5, 'color': 'black'}, zorder=5)
         handles.append(Line2D([], [], ls='', marker='o', ms=9, mfc='white', mec='black',
                               mew=2, label='start'))
     if log.goal is not None:
@@ -234,6 +270,11 @@ def plot_map(log: RunLog, path, scenario=None):
         ax.plot(gx, gy, marker='X', ms=12, color='#2ca02c', mec='black', zorder=5)
         handles.append(Line2D([], [], ls='', marker='X', ms=11, color='#2ca02c', mec='black',
                               label='goal'))
+
+
+def _draw_collision_and_requests(ax, log: RunLog, handles: list):
+    """Draw a cross where a collision ended the run and a numbered star per help request."""
+    from matplotlib.lines import Line2D
     if log.outcome == 'collision' and len(log.poses):
         end = log.poses[min(np.searchsorted(log.pose_t, log.end_t), len(log.poses) - 1)]
         ax.plot(end[0], end[1], marker='x', ms=14, mew=3, color='#d62728', zorder=6)
@@ -246,18 +287,11 @@ def plot_map(log: RunLog, path, scenario=None):
         ax.plot(hx, hy, marker='*', ms=22, color='#ffd21f', mec='black', mew=1.2, zorder=7)
         ax.annotate(str(n), (hx, hy), xytext=(9, 9), textcoords='offset points',
                     fontsize=11, fontweight='bold', zorder=8,
-                    bbox=dict(boxstyle='circle,pad=0.2', fc='white', ec='black', lw=0.8))
+                    bbox={'boxstyle': 'circle,pad=0.2', 'fc': 'white', 'ec': 'black',
+                          'lw': 0.8})
     if log.help_requests:
         handles.append(Line2D([], [], ls='', marker='*', ms=16, color='#ffd21f', mec='black',
                               label='help request (numbered)'))
-    ax.set_xlim(x0, x1)
-    ax.set_ylim(y0, y1)
-    ax.set_aspect('equal', adjustable='box')
-    ax.grid(True, alpha=0.3)
-    ax.set_xlabel('x [m] (odom frame)')
-    ax.set_ylabel('y [m] (odom frame)')
-    ax.set_title(_title(log))
-    _save_with_legend(fig, handles, path)
 
 
 def _title(log: RunLog) -> str:
@@ -382,7 +416,8 @@ def plot_costmap(snapshot: CostmapSnapshot, path, number: int, goal=None, scenar
     ax.add_patch(Rectangle((-husky.HALF_LENGTH, -husky.HALF_WIDTH), 2 * husky.HALF_LENGTH,
                            2 * husky.HALF_WIDTH, fill=False, ec='#00a2ff', lw=2, zorder=4))
     ax.annotate('', (0.9, 0.0), (0.0, 0.0), zorder=5,
-                arrowprops=dict(arrowstyle='-|>', lw=2, color='#00a2ff', mutation_scale=18))
+                arrowprops={'arrowstyle': '-|>', 'lw': 2, 'color': '#00a2ff',
+                            'mutation_scale': 18})
     pose = snapshot.pose
     if pose is not None and goal is not None:
         px, py, yaw = pose
@@ -393,8 +428,8 @@ def plot_costmap(snapshot: CostmapSnapshot, path, number: int, goal=None, scenar
         if distance > 1e-6:
             reach = min(distance, 0.8 * min(-ox, -oy, ox + w * res, oy + h * res))
             ax.annotate('', (gx / distance * reach, gy / distance * reach), (0.0, 0.0),
-                        zorder=5, arrowprops=dict(arrowstyle='-|>', lw=2, color='#2ca02c',
-                                                  ls='--', mutation_scale=16))
+                        zorder=5, arrowprops={'arrowstyle': '-|>', 'lw': 2, 'color': '#2ca02c',
+                                              'ls': '--', 'mutation_scale': 16})
             handles.append(Line2D([], [], color='#2ca02c', lw=2, ls='--',
                                   label=f'towards the goal ({distance:.1f} m)'))
     if pose is not None and scenario is not None:
@@ -430,8 +465,9 @@ def plot_costmap(snapshot: CostmapSnapshot, path, number: int, goal=None, scenar
 def write_report(log: RunLog, out_dir, scenario=None, threshold: Optional[float] = None,
                  baseline: Optional[float] = None) -> Dict[str, pathlib.Path]:
     """
-    Write ``report.md``, ``report.json`` (the same in plain values) and the plots into
-    ``out_dir``.
+    Write ``report.md``, ``report.json`` (the same in plain values) and the plots.
+
+    All go into ``out_dir``.
 
     :param scenario: a :class:`~remove_sim.scenario.Scenario` (the sampled one of the run,
         for exact obstacles), a scenario name or YAML path, or None to use the scenario the
@@ -455,14 +491,14 @@ def write_report(log: RunLog, out_dir, scenario=None, threshold: Optional[float]
             paths[f'costmap_{n}'] = out / f'costmap_{n}.png'
             plot_costmap(request.costmap, paths[f'costmap_{n}'], n, log.goal, scene, request.t)
     paths['summary'] = out / 'report.json'
-    paths['summary'].write_text(json.dumps(summary(log), indent=2) + '\n')
+    write_json(paths['summary'], summary(log))
     paths['report'] = out / 'report.md'
     paths['report'].write_text(_markdown(log, paths, notes))
     return paths
 
 
 def summary(log: RunLog) -> dict:
-    """The run in plain values (what ``report.json`` holds)."""
+    """Return the run in plain values (what ``report.json`` holds)."""
     requests = []
     for i, request in enumerate(log.help_requests):
         instructions, sequences, _ = log.responses(i)

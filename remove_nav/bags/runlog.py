@@ -1,6 +1,8 @@
 """
-The record of a RE-MOVE run: :class:`RunLog` (time series and events, live or replayed) and
-reading it from a rosbag2 (:func:`read_recording`, :meth:`RunLog.from_bag`).
+The record of a RE-MOVE run: :class:`RunLog`, and reading it from a rosbag2.
+
+:class:`RunLog` holds the time series and events, live or replayed; :func:`read_recording` and
+:meth:`RunLog.from_bag` read it from a rosbag2.
 
 Times: a bag's messages are ordered by its receive stamps. A bag with ``/clock`` is told in
 sim time (a message's own stamp where it carries one, else the sim time at its receipt);
@@ -16,7 +18,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 
 from remove_nav.bags.reading import (BagError, describe_topics, header_seconds, odometry_pose,
-                                  read_messages, resolve_topics, run_clock, topic_counts)
+                                     read_messages, resolve_topics, run_clock, topic_counts)
 from remove_nav.core import protocol
 from remove_nav.core.protocol import Mode, Topic
 
@@ -198,11 +200,11 @@ class RunLog:
 
     @property
     def costmaps(self) -> List[Optional[CostmapSnapshot]]:
-        """The cost map at each help request (None where none was recorded)."""
+        """Return the cost map at each help request (None where none was recorded)."""
         return [h.costmap for h in self.help_requests]
 
     def mode_at(self, t: float) -> str:
-        """The mode at time ``t`` [s] (``UNKNOWN`` before the first recorded one)."""
+        """Return the mode at time ``t`` [s] (``UNKNOWN`` before the first recorded one)."""
         mode = UNKNOWN
         for when, name, _ in self.mode_changes:
             if when > t:
@@ -223,7 +225,7 @@ class RunLog:
 
     def responses(self, index: int):
         """
-        What followed help request ``index`` until the next one.
+        Return what followed help request ``index`` until the next one.
 
         :return: ``(instructions, action_sequences, feedback)`` lists.
         """
@@ -262,7 +264,7 @@ class RunLog:
 # --- reading a bag ------------------------------------------------------------------------
 
 def finite_number(value) -> Optional[float]:
-    """A JSON value as a finite float, or None."""
+    """Read a JSON value as a finite float, or None."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return None
     return float(value) if math.isfinite(value) else None
@@ -301,7 +303,7 @@ class Recording:
     states: list = dataclasses.field(default_factory=list)
     uncertainty: list = dataclasses.field(default_factory=list)
     changepoint: list = dataclasses.field(default_factory=list)
-    help: list = dataclasses.field(default_factory=list)
+    help: list = dataclasses.field(default_factory=list)  # noqa: A003 - _SINKS names it
     instructions: list = dataclasses.field(default_factory=list)
     sequences: list = dataclasses.field(default_factory=list)
     feedback: list = dataclasses.field(default_factory=list)
@@ -320,7 +322,7 @@ class Recording:
         return self.clock(receive_ns)
 
     def to_log(self) -> RunLog:
-        """The :class:`RunLog` of the recorded run."""
+        """Build the :class:`RunLog` of the recorded run."""
         log = RunLog(source=self.source, clock=self.clock.description,
                      topics=dict(self.topics), skipped_topics=dict(self.skipped))
         fill_poses(log, self.odom)
@@ -349,7 +351,7 @@ class Recording:
         return log
 
     def help_requests(self) -> List[HelpRequest]:
-        """The recorded help requests, each with the cost map and pose of its moment."""
+        """Return the recorded help requests, each with the cost map and pose of its moment."""
         out = []
         for receive, t, payload in self.help:
             pose = _pose_of(payload) or pose_at(self.odom, receive)
@@ -357,7 +359,7 @@ class Recording:
         return out
 
     def costmap_at(self, receive_ns: int) -> Optional[CostmapSnapshot]:
-        """The last cost map received at or before ``receive_ns``."""
+        """Return the last cost map received at or before ``receive_ns``."""
         chosen = None
         for receive, t, value in self.costmaps:
             if receive > receive_ns:
@@ -523,7 +525,7 @@ def _parse(role, msg):
 
 
 def pose_at(odom, receive_ns) -> Optional[Tuple[float, float, float]]:
-    """The last odometry pose received at or before ``receive_ns`` (the first one before)."""
+    """Return the last odometry pose received at or before ``receive_ns`` (else the first one)."""
     if not odom:
         return None
     chosen = odom[0][2]

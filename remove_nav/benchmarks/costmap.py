@@ -29,7 +29,7 @@ GOAL = (9.0, 7.0)
 
 def room_scan(pose=POSE, seed=0):
     """
-    The ranges a LiDAR at ``pose`` sees in the benchmark room.
+    Return the ranges a LiDAR at ``pose`` sees in the benchmark room.
 
     :return: ``(BEAMS,)`` float32 ranges [m], +inf through the doorway, a few NaN.
     """

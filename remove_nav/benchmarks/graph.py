@@ -1,6 +1,5 @@
 """
-``remove-nav bench graph``: the whole graph, run the ways people run it, against the control
-period.
+``remove-nav bench graph``: the whole graph, run as people run it, against the control period.
 
 - ``processes``: every node its own process, as ``ros2 run`` starts them (the simulator in
   real time, its LiDAR at the Husky's 10 Hz, the obstacle-free training world with a new goal
@@ -35,8 +34,9 @@ TARGET_LOCKSTEP_RTF = 1.0
 
 class _GraphProbe(soak.Probe):
     """
-    The soak probe, plus the latency from a scan to the first command that can have used it,
-    and the simulator's clock.
+    The soak probe, plus the latency from a scan to a command, and the simulator's clock.
+
+    The latency is from a scan to the first command that can have used it.
 
     A scan is followed to its cost map (the same stamp); the first command after the map
     arrived is the first tick that can have driven on it. (The first command after the scan

@@ -1,8 +1,9 @@
 """
-Geometric checks of grounded plans against a scenario's ground truth, for the labelled
-grounding cases (``test/data/instructions_grounding.yaml``) of ``remove-nav bench language``
-and the tests: clearance of the chassis from solid obstacles along the plan, and the end past
-the obstacle's far side; not exact numbers.
+Geometric checks of grounded plans against a scenario's ground truth, for the grounding cases.
+
+The labelled grounding cases (``test/data/instructions_grounding.yaml``) of ``remove-nav bench
+language`` and the tests; the checks: clearance of the chassis from solid obstacles along the
+plan, and the end past the obstacle's far side; not exact numbers.
 """
 
 import math
@@ -11,12 +12,11 @@ import time
 from typing import List, Tuple
 
 import numpy as np
-import yaml
-
 from remove_nav.core import husky
 from remove_nav.core.actions import load_action_set
 from remove_nav.runners.scene import view_at
 from remove_sim.scenario import load_scenario
+import yaml
 
 HUSKY = load_action_set('husky')
 MIN_CLEARANCE = 0.25
@@ -24,14 +24,17 @@ MIN_CLEARANCE = 0.25
 
 
 def grounding_cases(data_dir: pathlib.Path) -> List[dict]:
-    """The labelled grounding cases of ``data_dir``."""
+    """Load the labelled grounding cases of ``data_dir``."""
     return yaml.safe_load((pathlib.Path(data_dir) / 'instructions_grounding.yaml').read_text(
     ))['cases']
 
 
 def poses_along(steps, start=(0.0, 0.0, 0.0), action_set=HUSKY, spacing=0.05):
-    """Poses every ``spacing`` metres / ~3 degrees along the steps (straight drives, turns in
-    place), the first and the last included."""
+    """
+    Return poses every ``spacing`` metres / ~3 degrees along the steps, first and last included.
+
+    The steps are straight drives and turns in place.
+    """
     x, y, yaw = start
     out = [(x, y, yaw)]
     for step in steps:
@@ -68,7 +71,7 @@ def chassis_outline(pose, n=8):
 
 
 def clearance(poses, obstacles):
-    """The least distance [m] from the chassis to any of ``obstacles`` along ``poses``."""
+    """Return the least distance [m] from the chassis to any of ``obstacles`` along ``poses``."""
     return min(ob.distance_to(px, py) for pose in poses for px, py in chassis_outline(pose)
                for ob in obstacles)
 
@@ -89,8 +92,10 @@ def rear_along(pose, start):
 
 def check_case(case, translator) -> Tuple[str, float]:
     """
-    ``(why not, seconds)``: why not is '' when the grounded plan does what the case expects;
-    seconds is how long the translation took, view given (the grounding's latency).
+    Check one case: return ``(why not, seconds)``.
+
+    Why not is '' when the grounded plan does what the case expects; seconds is how long the
+    translation took, view given (the grounding's latency).
     """
     scene = load_scenario(case['scene']).sample(case['seed'])
     start = tuple(case['pose'])

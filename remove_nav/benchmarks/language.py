@@ -16,12 +16,11 @@ import pathlib
 import statistics
 import time
 
-import yaml
-
 from remove_nav.benchmarks import write_json
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.language import Translator, TranslatorSettings
 from remove_nav.core.language.llm import LlmBackend
+import yaml
 
 TARGET_PARSER_MEDIAN_MS = 1.0
 TARGET_GROUNDING_MEDIAN_MS = 20.0
@@ -96,7 +95,7 @@ def _bench_parser(data_dir, repeat):
 
 
 def _bench_scene_set(data, repeat):
-    """A set whose cases are steps or refusals: exact = the steps, or refused with none."""
+    """Score a set whose cases are steps or refusals: exact = the steps, or refused with none."""
     translator = Translator(load_action_set(data['action_set']))
     latencies, exact, refusals, refused = [], 0, 0, 0
     for case in data['cases']:
@@ -118,7 +117,7 @@ def _bench_scene_set(data, repeat):
 
 
 def _bench_grounding(data_dir):
-    """The grounding cases: the plan checked against the scenario's ground truth."""
+    """Score the grounding cases: the plan checked against the scenario's ground truth."""
     from remove_nav.benchmarks.grounding import check_case, grounding_cases
 
     path = data_dir / 'instructions_grounding.yaml'

@@ -12,8 +12,6 @@ import math
 import time
 
 import numpy as np
-import torch
-
 from remove_nav.benchmarks import write_json
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.costmap import CostmapBuilder, CostmapConfig
@@ -21,6 +19,7 @@ from remove_nav.core.features import PCAFeaturizer
 from remove_nav.core.loop import CONTROL_HZ
 from remove_nav.core.policy import EnsemblePolicy, PolicyConfig
 from remove_nav.core.uncertainty import decompose
+import torch
 
 CONTROL_PERIOD_S = 1.0 / CONTROL_HZ
 TARGET_FRACTION = 0.01
@@ -47,7 +46,7 @@ def _scan_maps(builder, rng, n):
 
 
 def _fresh_policy(rng):
-    """A default-size policy, untrained, its PCA fitted on random scan maps."""
+    """Make a default-size policy, untrained, its PCA fitted on random scan maps."""
     builder = CostmapBuilder(CostmapConfig())
     config = PolicyConfig()
     maps, distances = _scan_maps(builder, rng, max(200, config.components))
@@ -74,6 +73,20 @@ def _stats(seconds):
 
 
 def run(argv=None) -> dict:
+    args = _parse_args(argv)
+    # One intra-op thread, as in the node: a second one only spins against the other processes
+    # on a small robot computer (and only the torch comparison row uses torch at all).
+    torch.set_num_threads(1)
+    rng = np.random.default_rng(0)
+    policy, source = _load_policy(args.model, rng)
+    times = _time_stages(policy, rng, args.steps, args.warmup)
+    result = _result(policy, source, times, args.steps)
+    _print_result(policy, source, result)
+    write_json(args.json, result)
+    return result
+
+
+def _parse_args(argv):
     parser = argparse.ArgumentParser(
         prog='remove-nav bench policy',
         description='Per-step cost of the policy (PCA features + K ensemble members + '
@@ -88,22 +101,23 @@ def run(argv=None) -> dict:
     args = parser.parse_args(argv)
     if args.steps < 1 or args.warmup < 0:
         parser.error('--steps must be >= 1 and --warmup >= 0')
+    return args
 
-    # One intra-op thread, as in the node: a second one only spins against the other processes
-    # on a small robot computer (and only the torch comparison row uses torch at all).
-    torch.set_num_threads(1)
-    rng = np.random.default_rng(0)
-    if args.model:
-        policy = EnsemblePolicy.load(args.model)
-        source = f'policy file {args.model}'
-    else:
-        try:
-            policy = EnsemblePolicy.load_default()
-            source = 'shipped default policy'
-        except FileNotFoundError:
-            policy = _fresh_policy(rng)
-            source = ('none installed, so an untrained default-size policy with PCA fitted '
-                      'on random scan maps (same cost per step as a trained one)')
+
+def _load_policy(model, rng):
+    """Return ``(policy, where it is from)``: ``model``, else the shipped one, else a fresh one."""
+    if model:
+        return EnsemblePolicy.load(model), f'policy file {model}'
+    try:
+        return EnsemblePolicy.load_default(), 'shipped default policy'
+    except FileNotFoundError:
+        return _fresh_policy(rng), ('none installed, so an untrained default-size policy with '
+                                    'PCA fitted on random scan maps (same cost per step as a '
+                                    'trained one)')
+
+
+def _time_stages(policy, rng, steps, warmup) -> dict:
+    """Time each stage of a step on random scan maps: ``{stage: (steps,) seconds}``."""
     size = policy.featurizer.map_shape[0]
     builder = CostmapBuilder(CostmapConfig(size_cells=size))
     maps, distances = _scan_maps(builder, rng, _MAPS)
@@ -117,24 +131,26 @@ def run(argv=None) -> dict:
     def torch_act(obs):
         return decompose(policy.member_probabilities(obs[None])[0], check=False)
 
-    times = {
-        'step': _timed(step, grids, args.steps, args.warmup),
-        'features': _timed(policy.featurize, grids, args.steps, args.warmup),
-        'act': _timed(policy.act, observations, args.steps, args.warmup),
-        'decomposition': _timed(lambda p: decompose(p, check=False), probs, args.steps,
-                                args.warmup),
-        'torch_act': _timed(torch_act, observations, max(1, args.steps // 5), args.warmup),
+    return {
+        'step': _timed(step, grids, steps, warmup),
+        'features': _timed(policy.featurize, grids, steps, warmup),
+        'act': _timed(policy.act, observations, steps, warmup),
+        'decomposition': _timed(lambda p: decompose(p, check=False), probs, steps, warmup),
+        'torch_act': _timed(torch_act, observations, max(1, steps // 5), warmup),
     }
+
+
+def _result(policy, source, times, steps) -> dict:
+    """Return the JSON of the benchmark: the policy's shape, each stage's median and p95."""
     step_median, step_p95 = _stats(times['step'])
-    hidden = list(policy.network.dims[1:-1])
     result = {
         'model': source,
         'members': policy.members,
-        'hidden': hidden,
+        'hidden': list(policy.network.dims[1:-1]),
         'components': policy.featurizer.k,
         'map_shape': list(policy.featurizer.map_shape),
         'actions': len(policy.action_set),
-        'steps': args.steps,
+        'steps': steps,
         'control_period_ms': 1e3 * CONTROL_PERIOD_S,
         'target_fraction': TARGET_FRACTION,
     }
@@ -145,15 +161,19 @@ def run(argv=None) -> dict:
     result['step_fraction_median'] = step_median / (1e3 * CONTROL_PERIOD_S)
     result['step_fraction_p95'] = step_p95 / (1e3 * CONTROL_PERIOD_S)
     result['target_met'] = result['step_fraction_median'] < TARGET_FRACTION
+    return result
 
+
+def _print_result(policy, source, result):
+    size = policy.featurizer.map_shape[0]
     rows = [('features (PCA of the cost map)', 'features'),
             (f'{policy.members} members + decomposition', 'act'),
             ('  of which decomposition', 'decomposition'),
             ('per step (features + act)', 'step'),
             ('act via torch (for comparison)', 'torch_act')]
     print(f'policy per-step cost: {policy.members} members of '
-          f'{"x".join(map(str, hidden))}, k = {policy.featurizer.k} PCA components of a '
-          f'{size}x{size} map, {len(policy.action_set)} actions')
+          f'{"x".join(map(str, result["hidden"]))}, k = {policy.featurizer.k} PCA components '
+          f'of a {size}x{size} map, {len(policy.action_set)} actions')
     print(f'  model: {source}')
     print(f'  {"stage":34s} {"median":>9s} {"p95":>9s}')
     for label, key in rows:
@@ -163,8 +183,6 @@ def run(argv=None) -> dict:
           f'{100 * result["step_fraction_p95"]:.2f} % (p95) of a '
           f'{1e3 * CONTROL_PERIOD_S:.0f} ms control period; target < '
           f'{100 * TARGET_FRACTION:.0f} %: {"met" if result["target_met"] else "NOT met"}')
-    write_json(args.json, result)
-    return result
 
 
 if __name__ == '__main__':

@@ -1,6 +1,8 @@
 """
-``remove-nav bench soak``: the graph as separate processes, as ``ros2 run`` starts them, for
-minutes on end, with the simulator's LiDAR at 40 Hz (four times the Husky's).
+``remove-nav bench soak``: the graph as separate processes, for minutes on end.
+
+The nodes run as ``ros2 run`` starts them, with the simulator's LiDAR at 40 Hz (four times the
+Husky's).
 
 The robot drives the obstacle-free training world; each time it reaches its goal the benchmark
 sends a new one, so the policy is in charge all the time. Reported per node: memory at the
@@ -24,11 +26,10 @@ import tempfile
 import time
 
 import numpy as np
-import yaml
-
 from remove_nav.benchmarks import write_json
 from remove_nav.core.loop import CONTROL_HZ
 from remove_nav.core.protocol import Mode, Topic
+import yaml
 
 NODES = ('husky_sim', 'costmap_builder', 'policy', 'uncertainty_monitor', 'language_feedback')
 LIDAR_HZ = 40.0
@@ -73,8 +74,11 @@ def cpu_seconds(pid) -> float:
 
 
 def spin_beside(executor, procs, seconds: float, where: str):
-    """Spin ``executor`` for ``seconds``; raise, saying ``where`` to look, if a process of
-    ``procs`` (``{name: Popen}``) exits meanwhile."""
+    """
+    Spin ``executor`` for ``seconds``; raise if a process exits meanwhile.
+
+    The error says ``where`` to look; ``procs`` is ``{name: Popen}``.
+    """
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         executor.spin_once(timeout_sec=0.05)
@@ -85,8 +89,11 @@ def spin_beside(executor, procs, seconds: float, where: str):
 
 @contextlib.contextmanager
 def probing(probe_type):
-    """A ``probe_type(context)`` in a private rclpy context with its executor, for the block:
-    yields ``(probe, executor)``; shuts both down afterwards."""
+    """
+    Run a ``probe_type(context)`` in a private rclpy context with its executor, for the block.
+
+    Yields ``(probe, executor)``; shuts both down afterwards.
+    """
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -191,7 +198,7 @@ def run(argv=None) -> dict:
     parser = argparse.ArgumentParser(
         prog='remove-nav bench soak',
         description='Run the graph as separate processes (as ros2 run starts them) for minutes, '
-                    'with the LiDAR at 40 Hz, and report each node\'s memory growth and CPU, '
+                    "with the LiDAR at 40 Hz, and report each node's memory growth and CPU, "
                     'the gaps between commands while driving, scans that made no cost map and '
                     'stale inputs.')
     parser.add_argument('--minutes', type=float, default=2.0,

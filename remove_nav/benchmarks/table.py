@@ -76,7 +76,7 @@ _PARTS = {}
 
 
 def _parts():
-    """The shipped policy, the monitor's calibrated detector settings and the translator."""
+    """Return the shipped policy, the monitor's calibrated detector settings and the translator."""
     if not _PARTS:
         import torch
         from remove_nav.core.actions import load_action_set
@@ -93,8 +93,10 @@ def _parts():
 
 def obstacle_ahead(obstacles, pose, half_angle_deg=AHEAD_HALF_ANGLE_DEG) -> float:
     """
-    Distance [m] from the front bumper to the nearest obstacle outline point ahead (within
-    ``half_angle_deg`` of the heading, seen from base_link); inf when there is none.
+    Return the distance [m] from the front bumper to the nearest obstacle outline point ahead.
+
+    Ahead is within ``half_angle_deg`` of the heading, seen from base_link; inf when there is
+    none.
     """
     x, y, yaw = pose
     best = math.inf
@@ -113,7 +115,7 @@ def obstacle_ahead(obstacles, pose, half_angle_deg=AHEAD_HALF_ANGLE_DEG) -> floa
 
 
 def _help(obstacles, pose, t, reason, status='', instruction='') -> dict:
-    """A help request's record: when, where, why, what was said, what lay ahead."""
+    """Make a help request's record: when, where, why, what was said, what lay ahead."""
     x, y = pose[0], pose[1]
     return {'time': round(float(t), 2), 'reason': reason,
             'nearest_obstacle': round(min((o.distance_to(x, y) for o in obstacles),
@@ -131,7 +133,7 @@ def _record(task, reached, collided, stuck, t, path_length, straight_line, helps
 
 
 def _scene(world, path) -> dict:
-    """The path and the concrete world, for the figure's maps."""
+    """Return the path and the concrete world, for the figure's maps."""
     sc = world.scenario
     return {'path': np.round(np.asarray(path, dtype=np.float64), 3).tolist(),
             'obstacles': [dataclasses.asdict(o) for o in sc.obstacles],
@@ -174,9 +176,11 @@ def run_trial(task: Task) -> dict:
 
 def run_ros_trial(task: Task, wall_limit_s: float = 600.0) -> dict:
     """
-    The same trial through the real ROS graph: the simulator node and either the RE-MOVE
-    nodes (with the scripted operator node for ``remove``) or ``dwa_baseline``, over DDS in
-    one process, in sim time and deterministic lockstep (:class:`~remove_nav.runners.bringup.Lockstep`).
+    Run the same trial through the real ROS graph.
+
+    The simulator node and either the RE-MOVE nodes (with the scripted operator node for
+    ``remove``) or ``dwa_baseline``, over DDS in one process, in sim time and deterministic
+    lockstep (:class:`~remove_nav.runners.bringup.Lockstep`).
     """
     import rclpy
     from rclpy.context import Context
@@ -302,7 +306,7 @@ def markdown(report: dict) -> str:
     sc = report['scenarios']
     names = [s for s in SCENARIOS if s in sc]
     head = '| metric | method | ' + ' | '.join(names) + ' |\n|---|---|' + '---|' * len(names)
-    lines = ['### Scenarios 1-3: ours (the paper\'s real Husky in brackets)', '', head]
+    lines = ["### Scenarios 1-3: ours (the paper's real Husky in brackets)", '', head]
     for metric, pct in (('success_rate', True), ('trajectory_length', False)):
         label = 'success %' if pct else 'traj. length'
         for m in METHODS:
@@ -357,7 +361,6 @@ def figure(report: dict, records: List[dict], path: pathlib.Path):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Polygon
 
     sc = report['scenarios']
     names = [s for s in SCENARIOS if s in sc]
@@ -367,21 +370,34 @@ def figure(report: dict, records: List[dict], path: pathlib.Path):
     for col, (metric, label) in enumerate((('success_rate', 'success rate'),
                                            ('trajectory_length', 'path / straight line'))):
         ax = fig.add_subplot(grid[0, col])
-        x = np.arange(len(names))
-        for k, m in enumerate(METHODS):
-            ours = [sc[s][m][metric] if m in sc[s] else np.nan for s in names]
-            paper = [PAPER[metric][m][SCENARIOS.index(s)] for s in names]
-            pos = x + (k - 1) * 0.27
-            ax.bar(pos, ours, 0.25, color=colours[m], label=f'{LABELS[m]} (ours)')
-            ax.scatter(pos, paper, marker='_', s=300, color='k', zorder=3,
-                       label='paper (real Husky)' if k == 0 else None)
-        ax.set_xticks(x, names)
-        ax.set_ylabel(label)
-        ax.set_title(label + ' per scenario')
+        _draw_beside_paper(ax, sc, names, metric, label, colours)
         if col == 0:
             ax.set_ylim(0, 1.05)
             ax.legend(fontsize=8, loc='lower left')
-    ax = fig.add_subplot(grid[0, 2])
+    _draw_where_asked(fig.add_subplot(grid[0, 2]), records, names)
+    for col, s in enumerate(names):
+        _draw_first_trials(fig.add_subplot(grid[1, col]), records, s, colours)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def _draw_beside_paper(ax, sc, names, metric, label, colours):
+    """Draw one metric per scenario as bars per method, the paper's value as a black tick."""
+    x = np.arange(len(names))
+    for k, m in enumerate(METHODS):
+        ours = [sc[s][m][metric] if m in sc[s] else np.nan for s in names]
+        paper = [PAPER[metric][m][SCENARIOS.index(s)] for s in names]
+        pos = x + (k - 1) * 0.27
+        ax.bar(pos, ours, 0.25, color=colours[m], label=f'{LABELS[m]} (ours)')
+        ax.scatter(pos, paper, marker='_', s=300, color='k', zorder=3,
+                   label='paper (real Husky)' if k == 0 else None)
+    ax.set_xticks(x, names)
+    ax.set_ylabel(label)
+    ax.set_title(label + ' per scenario')
+
+
+def _draw_where_asked(ax, records, names):
+    """Draw how far ahead the obstacle was when RE-MOVE asked, stacked by the reason."""
     asked = [h for r in records if r['scenario'] in names and r['method'] == 'remove'
              for h in r['helps']]
     reasons = sorted({h['reason'] for h in asked})
@@ -394,61 +410,66 @@ def figure(report: dict, records: List[dict], path: pathlib.Path):
     ax.set_ylabel('help requests')
     ax.set_title('RE-MOVE: where and why it asked (scenarios 1-3)')
     ax.legend(fontsize=8)
-    for col, s in enumerate(names):
-        ax = fig.add_subplot(grid[1, col])
-        drawn = False
-        for m in ('dwa', 'remove', 'remove_no_feedback'):
-            r = next((r for r in records if r['scenario'] == s and r['method'] == m), None)
-            if r is None:
-                continue
-            if not drawn:
-                for ob in r['obstacles']:
-                    from remove_sim.scenario import Obstacle
-                    o = Obstacle(**{k: tuple(v) if isinstance(v, list) else v
-                                    for k, v in ob.items()})
-                    solid = o.solid
-                    ax.add_patch(Polygon(o.footprint(), closed=True,
-                                         facecolor='#555555' if solid else '#e8c07a',
-                                         edgecolor='k', hatch=None if solid else '//',
-                                         alpha=0.9 if solid else 0.6))
-                ax.plot(*r['start'], 'ko', ms=6)
-                ax.plot(*r['goal'], 'k*', ms=14)
-                drawn = True
-            track = np.asarray(r['path'])
-            outcome = 'reached' if r['reached'] else 'collided' if r['collided'] else 'stopped'
-            ax.plot(track[:, 0], track[:, 1], color=colours[m],
-                    lw=4 if m == 'remove_no_feedback' else 2,
-                    label=f'{LABELS[m]}: {outcome}')
-            modes = r.get('path_modes')
-            if m == 'remove' and modes:
-                # Who drove: the operator's steps drawn over the policy's path.
-                told = np.array([mode == Mode.EXECUTING_FEEDBACK for mode in modes[:-1]])
-                for k in np.nonzero(told)[0]:
-                    ax.plot(track[k:k + 2, 0], track[k:k + 2, 1], color='#2ca02c', lw=3.5,
-                            solid_capstyle='round',
-                            label="RE-MOVE: the operator's steps" if k == told.argmax()
-                            else None)
-            for h in r['helps']:
-                ax.plot(h['pose'][0], h['pose'][1], 'v', color=colours[m], ms=8,
-                        markeredgecolor='k')
-        ax.set_aspect('equal')
-        ax.set_xlim(-5, 17)
-        ax.set_ylim(-7, 7)
-        ax.set_title(f'{s}, seed {r["seed"] if r else "-"} (triangles: help requests; '
-                     'hatched: pliable)', fontsize=9)
-        ax.legend(fontsize=8, loc='lower right')
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+
+
+def _draw_first_trials(ax, records, s, colours):
+    """Draw the map of scenario ``s`` with each method's first trial on it and its requests."""
+    drawn = False
+    for m in ('dwa', 'remove', 'remove_no_feedback'):
+        r = next((r for r in records if r['scenario'] == s and r['method'] == m), None)
+        if r is None:
+            continue
+        if not drawn:
+            _draw_world(ax, r)
+            drawn = True
+        track = np.asarray(r['path'])
+        outcome = 'reached' if r['reached'] else 'collided' if r['collided'] else 'stopped'
+        ax.plot(track[:, 0], track[:, 1], color=colours[m],
+                lw=4 if m == 'remove_no_feedback' else 2,
+                label=f'{LABELS[m]}: {outcome}')
+        modes = r.get('path_modes')
+        if m == 'remove' and modes:
+            # Who drove: the operator's steps drawn over the policy's path.
+            told = np.array([mode == Mode.EXECUTING_FEEDBACK for mode in modes[:-1]])
+            for k in np.nonzero(told)[0]:
+                ax.plot(track[k:k + 2, 0], track[k:k + 2, 1], color='#2ca02c', lw=3.5,
+                        solid_capstyle='round',
+                        label="RE-MOVE: the operator's steps" if k == told.argmax()
+                        else None)
+        for h in r['helps']:
+            ax.plot(h['pose'][0], h['pose'][1], 'v', color=colours[m], ms=8,
+                    markeredgecolor='k')
+    ax.set_aspect('equal')
+    ax.set_xlim(-5, 17)
+    ax.set_ylim(-7, 7)
+    ax.set_title(f'{s}, seed {r["seed"] if r else "-"} (triangles: help requests; '
+                 'hatched: pliable)', fontsize=9)
+    ax.legend(fontsize=8, loc='lower right')
+
+
+def _draw_world(ax, record):
+    """Draw a trial's obstacles (pliable ones light and hatched), its start and its goal."""
+    from matplotlib.patches import Polygon
+    from remove_sim.scenario import Obstacle
+    for ob in record['obstacles']:
+        o = Obstacle(**{k: tuple(v) if isinstance(v, list) else v for k, v in ob.items()})
+        solid = o.solid
+        ax.add_patch(Polygon(o.footprint(), closed=True,
+                             facecolor='#555555' if solid else '#e8c07a',
+                             edgecolor='k', hatch=None if solid else '//',
+                             alpha=0.9 if solid else 0.6))
+    ax.plot(*record['start'], 'ko', ms=6)
+    ax.plot(*record['goal'], 'k*', ms=14)
 
 
 # --- the command ------------------------------------------------------------------------------
 def _parser():
     p = argparse.ArgumentParser(
         prog='remove-nav bench table',
-        description='The paper\'s table in simulation: DWA, RE-MOVE without feedback and '
+        description="The paper's table in simulation: DWA, RE-MOVE without feedback and "
                     'RE-MOVE over scenarios 1-3 (and the outdoor tree and boat), plus help '
                     'requests per 100 m of obstacle-free driving. Writes JSON, a markdown '
-                    'table and a figure; prints the paper\'s numbers beside ours.',
+                    "table and a figure; prints the paper's numbers beside ours.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument('--trials', type=int, default=10, help='seeded trials per scenario and method')
     p.add_argument('--seed', type=int, default=0, help='seed of the first trial')
@@ -485,7 +506,7 @@ def _check(args, parser):
     if args.free_distance < 0:
         parser.error(f'--free-distance must be >= 0, got {args.free_distance}')
     if args.ros and args.phrasing != 'metric':
-        parser.error('--phrasing grounded runs in-process only (the simulator node\'s '
+        parser.error("--phrasing grounded runs in-process only (the simulator node's "
                      'operator speaks in turns and metres)')
     known = set(list_scenarios())
     scenarios = [s for s in args.scenarios.split(',') if s]

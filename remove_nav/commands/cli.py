@@ -53,22 +53,26 @@ def _bench(args, rest):
 COMMANDS = {
     'demo': ('remove_nav.commands.demo',
              'run the simulated Husky and the whole RE-MOVE graph through a scenario'),
-    'up': ('remove_nav.commands.up', 'run every node in one process (the stand-in for ros2 launch)'),
+    'up': ('remove_nav.commands.up',
+           'run every node in one process (the stand-in for ros2 launch)'),
     'operator': ('remove_nav.nodes.operator_console',
                  'the operator console: see help requests, type instructions'),
     'translate': ('remove_nav.commands.translate',
                   'translate an operator instruction into steps of an action set (JSON)'),
-    'collect': ('remove_nav.commands.collect', 'record expert demonstrations in the simulator, or from '
-                                      'a rosbag2 of a person driving'),
+    'collect': ('remove_nav.commands.collect',
+                'record expert demonstrations in the simulator, or from a rosbag2 of a person '
+                'driving'),
     'train': ('remove_nav.commands.train',
               'train the ensemble policy on demonstrations and calibrate its uncertainty'),
     'calibrate': ('remove_nav.commands.calibrate',
                   "calibrate the uncertainty monitor on a policy's obstacle-free driving"),
     'record': ('remove_nav.commands.record',
                'record topics of a running ROS 2 graph into a rosbag2 (no ros2 CLI needed)'),
-    'replay': ('remove_nav.commands.replay', 'run the stack offline over a rosbag2: when and why would '
-                                    'it have asked for help? (--publish plays it live)'),
-    'gridworld': ('remove_nav.commands.gridworld', "the paper's grid-world study of observation spaces"),
+    'replay': ('remove_nav.commands.replay',
+               'run the stack offline over a rosbag2: when and why would it have asked for '
+               'help? (--publish plays it live)'),
+    'gridworld': ('remove_nav.commands.gridworld',
+                  "the paper's grid-world study of observation spaces"),
 }
 
 

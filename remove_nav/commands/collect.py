@@ -10,12 +10,11 @@ become the same records, the velocities snapped to the action set.
 import argparse
 import sys
 
-from tqdm import tqdm
-
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.costmap import CostmapConfig
 from remove_nav.core.loop import CONTROL_HZ
 from remove_nav.core.settings import ConfigError
+from tqdm import tqdm
 
 
 def main(argv=None) -> int:

@@ -3,27 +3,26 @@
 
 The simulator and the full ROS graph (cost map, policy, monitor, language feedback, and the
 scripted operator speaking in words) run in one process in sim time, in deterministic lockstep
-(:class:`~remove_nav.runners.bringup.Lockstep`) and as fast as the machine allows. Progress is shown
-while it runs (sim time, mode, distance to goal, help requests); a summary ends it; the run
+(:class:`~remove_nav.runners.bringup.Lockstep`) and as fast as the machine allows. Progress is
+shown while it runs (sim time, mode, distance to goal, help requests); a summary ends it; the run
 folder holds a rosbag2 of every topic, ``report.md`` and the plots.
 """
 
 import argparse
 import datetime
-import json
 import pathlib
 import sys
 import threading
 import time
+
+from remove_nav.core.paths import write_json
 
 EXIT_OK, EXIT_FAILED = 0, 1
 
 
 def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
         llm=True, quiet=False, wall_limit_s=900.0) -> dict:
-    """
-    Run the demo; returns the summary (also written to the run folder as summary.json).
-    """
+    """Run the demo; return the summary (also written to the run folder as summary.json)."""
     import rclpy
     from rclpy.context import Context
     from remove_nav.runners.bringup import build_nodes, DEFAULT_PARAMS, in_lockstep, ros_args
@@ -92,7 +91,7 @@ def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
     log = RunLog.from_bag(out / 'bag')
     paths = write_report(log, out, scenario=load_scenario(scenario).sample(seed))
     summary['report'] = str(paths.get('report', out / 'report.md'))
-    (out / 'summary.json').write_text(json.dumps(summary, indent=2))
+    write_json(out / 'summary.json', summary)
     return summary
 
 
@@ -104,7 +103,7 @@ def _outcome(world) -> str:
 
 def misdirected(sequences, said, namespace) -> int:
     """
-    Action sequences a robot carried out that were words meant for another robot.
+    Count the action sequences a robot carried out that were words meant for another robot.
 
     :param sequences: the robot's ``remove/action_sequence`` payloads.
     :param said: ``[(namespace, words)]``, everything the operator said, in order.
@@ -126,20 +125,17 @@ def misdirected(sequences, said, namespace) -> int:
 def run_fleet(robots: int, scenario='scenario2', seed=0, out=None, llm=True, quiet=False,
               wall_limit_s=1800.0) -> dict:
     """
-    ``robots`` robots, each with its own simulator world (seeds ``seed``, ``seed + 1``, ...)
-    and its whole stack under ``robot1`` .. ``robotN`` on one ROS domain, and one scripted
-    person serving them one answer at a time (:mod:`remove_sim.fleet_operator`), in one
-    deterministic lockstep. Writes a run folder per robot and ``fleet.json``.
+    Run ``robots`` robots and one scripted person in one deterministic lockstep.
+
+    Each robot has its own simulator world (seeds ``seed``, ``seed + 1``, ...) and its whole
+    stack under ``robot1`` .. ``robotN`` on one ROS domain; one scripted person serves them one
+    answer at a time (:class:`remove_sim.sim_node.FleetOperatorNode`). Writes a run folder per
+    robot and ``fleet.json``.
     """
     import rclpy
     from rclpy.context import Context
-    from rclpy.parameter import Parameter
-    from remove_nav.runners.bringup import build_nodes, DEFAULT_PARAMS, in_lockstep, ros_args
-    from remove_nav.runners.observer import follow_run
-    from remove_nav.bags.reading import REMOVE_TOPICS
-    from remove_nav.bags.recorder import BagRecorder
+    from remove_nav.runners.bringup import DEFAULT_PARAMS, in_lockstep, ros_args
     from remove_sim import load_scenario
-    from remove_sim.sim_node import FleetOperatorNode
 
     spec = load_scenario(scenario)
     out = pathlib.Path(out or f'runs/fleet-{robots}-{spec.name}-seed{seed}-'
@@ -150,53 +146,16 @@ def run_fleet(robots: int, scenario='scenario2', seed=0, out=None, llm=True, qui
     context = Context()
     rclpy.init(args=ros_args(DEFAULT_PARAMS), context=context)
     try:
-        nodes, sims, observers, recorders = [], {}, {}, {}
-        for name in names:
-            stack = build_nodes(context=context, scenario=scenario, seed=seeds[name],
-                                operator='none', driven=True, llm=llm, namespace=name)
-            sims[name] = stack[0]
-            observers[name] = follow_run(context, name)
-            recorder_node = rclpy.create_node('demo_recorder', namespace=name, context=context)
-            (out / name).mkdir(exist_ok=True)
-            recorders[name] = BagRecorder(recorder_node, out / name / 'bag', REMOVE_TOPICS,
-                                          storage='mcap')
-            nodes += stack + [observers[name], recorder_node]
-        operator = FleetOperatorNode({f'/{n}': (scenario, seeds[n]) for n in names},
-                                     context=context,
-                                     parameter_overrides=[Parameter('use_sim_time', value=True)])
+        nodes, sims, observers, recorders = _fleet_stacks(context, scenario, seeds, llm, out)
+        operator = _fleet_operator(context, scenario, seeds)
         nodes.append(operator)
-        started, last_print = time.monotonic(), -1.0
+        started = time.monotonic()
         with in_lockstep(nodes, context) as step:
-            while not all(o.finished for o in observers.values()) and \
-                    time.monotonic() - started < wall_limit_s:
-                step.cycle()
-                t = step.sim.world.time
-                if not quiet and t - last_print >= 5.0:
-                    last_print = t
-                    print(f't={t:5.1f} s  ' + '  '.join(
-                        f'{n}: {observers[n].mode} ({len(observers[n].helps)} asked)'
-                        for n in names), flush=True)
-            step.settle()
-            wall = time.monotonic() - started
+            wall = _cycle_fleet(step, observers, started, wall_limit_s, quiet)
             for recorder in recorders.values():
                 recorder.close()
-            sim_time = step.sim.world.time
-            fleet = {'robots': {}, 'operator': {
-                'answers': len(operator.said),
-                'busy_fraction': round(operator.busy_s / max(sim_time, 1e-9), 4)},
-                'scenario': spec.name, 'seeds': seeds, 'sim_time_s': round(sim_time, 2),
-                'wall_time_s': round(wall, 1),
-                'real_time_factor': round(sim_time / max(wall, 1e-9), 2)}
-            for name in names:
-                world = sims[name].world
-                fleet['robots'][name] = {
-                    'outcome': _outcome(world),
-                    'help_requests': len(observers[name].helps),
-                    'waited_s': operator.waited[f'/{name}'],
-                    'answers_to_other_robots': misdirected(observers[name].sequences,
-                                                           operator.said, f'/{name}'),
-                    'sim_time_s': round(world.time, 2),
-                    'instructions': [w for ns, w in operator.said if ns == f'/{name}']}
+            fleet = _fleet_summary(step.sim.world.time, wall, spec, seeds, sims, observers,
+                                   operator)
     finally:
         rclpy.try_shutdown(context=context)
     from remove_nav.bags.report import write_report
@@ -204,7 +163,87 @@ def run_fleet(robots: int, scenario='scenario2', seed=0, out=None, llm=True, qui
     for name in names:
         log = RunLog.from_bag(out / name / 'bag')
         write_report(log, out / name, scenario=spec.sample(seeds[name]))
-    (out / 'fleet.json').write_text(json.dumps(fleet, indent=2))
+    write_json(out / 'fleet.json', fleet)
+    return fleet
+
+
+def _fleet_stacks(context, scenario, seeds, llm, out):
+    """
+    Build each robot's stack, observer and bag recorder under its namespace.
+
+    :param seeds: ``{robot name: world seed}``, in the robots' order.
+    :return: ``(nodes, sims, observers, recorders)``: every node in order, then per robot
+        name its simulator node, its run observer and its recorder.
+    """
+    import rclpy
+    from remove_nav.bags.reading import REMOVE_TOPICS
+    from remove_nav.bags.recorder import BagRecorder
+    from remove_nav.runners.bringup import build_nodes
+    from remove_nav.runners.observer import follow_run
+
+    nodes, sims, observers, recorders = [], {}, {}, {}
+    for name in seeds:
+        stack = build_nodes(context=context, scenario=scenario, seed=seeds[name],
+                            operator='none', driven=True, llm=llm, namespace=name)
+        sims[name] = stack[0]
+        observers[name] = follow_run(context, name)
+        recorder_node = rclpy.create_node('demo_recorder', namespace=name, context=context)
+        (out / name).mkdir(exist_ok=True)
+        recorders[name] = BagRecorder(recorder_node, out / name / 'bag', REMOVE_TOPICS,
+                                      storage='mcap')
+        nodes += stack + [observers[name], recorder_node]
+    return nodes, sims, observers, recorders
+
+
+def _fleet_operator(context, scenario, seeds):
+    """Make the one scripted person who answers every robot, in sim time."""
+    from rclpy.parameter import Parameter
+    from remove_sim.sim_node import FleetOperatorNode
+    return FleetOperatorNode({f'/{n}': (scenario, seeds[n]) for n in seeds},
+                             context=context,
+                             parameter_overrides=[Parameter('use_sim_time', value=True)])
+
+
+def _cycle_fleet(step, observers, started, wall_limit_s, quiet) -> float:
+    """
+    Cycle the lockstep until every robot has finished or the wall clock runs out.
+
+    Prints each robot's mode every 5 s of sim time unless ``quiet``.
+
+    :return: the wall time since ``started`` [s], after the last messages are settled.
+    """
+    last_print = -1.0
+    while not all(o.finished for o in observers.values()) and \
+            time.monotonic() - started < wall_limit_s:
+        step.cycle()
+        t = step.sim.world.time
+        if not quiet and t - last_print >= 5.0:
+            last_print = t
+            print(f't={t:5.1f} s  ' + '  '.join(
+                f'{n}: {o.mode} ({len(o.helps)} asked)' for n, o in observers.items()),
+                flush=True)
+    step.settle()
+    return time.monotonic() - started
+
+
+def _fleet_summary(sim_time, wall, spec, seeds, sims, observers, operator) -> dict:
+    """Return what ``fleet.json`` holds: the operator's load, and per robot its outcome."""
+    fleet = {'robots': {}, 'operator': {
+        'answers': len(operator.said),
+        'busy_fraction': round(operator.busy_s / max(sim_time, 1e-9), 4)},
+        'scenario': spec.name, 'seeds': seeds, 'sim_time_s': round(sim_time, 2),
+        'wall_time_s': round(wall, 1),
+        'real_time_factor': round(sim_time / max(wall, 1e-9), 2)}
+    for name in seeds:
+        world = sims[name].world
+        fleet['robots'][name] = {
+            'outcome': _outcome(world),
+            'help_requests': len(observers[name].helps),
+            'waited_s': operator.waited[f'/{name}'],
+            'answers_to_other_robots': misdirected(observers[name].sequences,
+                                                   operator.said, f'/{name}'),
+            'sim_time_s': round(world.time, 2),
+            'instructions': [w for ns, w in operator.said if ns == f'/{name}']}
     return fleet
 
 

@@ -6,11 +6,11 @@ this parses its settings, runs it and writes the JSON, the markdown table and th
 """
 
 import argparse
-import json
 import os
 import pathlib
 import sys
 
+from remove_nav.core.paths import write_json
 from remove_nav.runners.gridworld_study import (markdown_table, MODELS, run_study, SPACES,
                                                 StudySettings)
 
@@ -44,7 +44,7 @@ def build_parser():
     d = StudySettings()
     parser = argparse.ArgumentParser(
         prog='remove-nav gridworld',
-        description='The paper\'s grid-world study (PAPER.md sections 2 and 5): train a random '
+        description="The paper's grid-world study (PAPER.md sections 2 and 5): train a random "
                     'forest and an MC-dropout CNN on Dijkstra demonstrations in obstacle-free '
                     'grids, in the global, goal-conditioned and partial-global observation '
                     'spaces; calibrate the changepoint detector on held-out obstacle-free maps; '
@@ -128,8 +128,7 @@ def main(argv=None) -> int:
         print(f'remove-nav gridworld: {exc}', file=sys.stderr)
         return 1
     json_path = pathlib.Path(args.json) if args.json else out / 'results.json'
-    json_path.parent.mkdir(parents=True, exist_ok=True)
-    json_path.write_text(json.dumps(study.to_json(), indent=2) + '\n')
+    write_json(json_path, study.to_json())
     text = markdown_table(study.results)
     (out / 'table.md').write_text(text)
     print(text)

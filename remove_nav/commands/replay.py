@@ -1,5 +1,5 @@
 """
-``remove-nav replay BAG``: when, and why, would RE-MOVE have asked for help on a recorded drive?
+``remove-nav replay BAG``: when, and why, RE-MOVE would have asked for help on a recorded drive.
 
 Offline (the default, no ROS needed) the stack runs over the bag in
 :mod:`remove_nav.runners.replay` and the result is the run report of
@@ -29,7 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help='where to write report.md and the plots (default: '
                              'replay_<bag name> in the current folder)')
     parser.add_argument('--goal', nargs=2, type=float, metavar=('X', 'Y'),
-                        help='goal in the odometry frame [m] (default: the bag\'s goal topic, '
+                        help="goal in the odometry frame [m] (default: the bag's goal topic, "
                              'else its last odometry pose)')
     parser.add_argument('--scan-topic', default='scan', help='LaserScan topic (default scan)')
     parser.add_argument('--odom-topic', default='odom', help='Odometry topic (default odom)')
@@ -40,7 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--model', metavar='PATH',
                         help='policy file (.pt); default: the shipped Husky policy')
     parser.add_argument('--params-file', metavar='YAML',
-                        help='node parameters to reproduce (default: the package\'s '
+                        help="node parameters to reproduce (default: the package's "
                              'config/remove_nav.yaml, with the calibrated monitor)')
     parser.add_argument('--scenario', metavar='NAME',
                         help='scenario name or YAML whose obstacles the map shows (default: '
@@ -51,7 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help='with --publish: pace relative to the recording (default 1; 0: '
                              'as fast as possible)')
     parser.add_argument('--clock-hz', type=float, default=40.0, metavar='HZ',
-                        help='with --publish, for a bag without /clock (a real robot\'s): '
+                        help="with --publish, for a bag without /clock (a real robot's): "
                              'publish /clock from its receive times at this rate, as ros2 bag '
                              'play --clock does; run the nodes with use_sim_time:=true '
                              '(default 40; 0: no clock)')

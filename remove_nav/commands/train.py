@@ -1,10 +1,10 @@
 """
-``remove-nav train``: behaviour cloning of the ensemble on demonstrations, with a calibration
-of its epistemic uncertainty against novel obstacles.
+``remove-nav train``: behaviour cloning of the ensemble on demonstrations, and a calibration.
+
+The calibration measures the ensemble's epistemic uncertainty against novel obstacles.
 """
 
 import argparse
-import json
 import pathlib
 import shlex
 import sys
@@ -14,6 +14,7 @@ import numpy as np
 from remove_nav.core.actions import ActionSet
 from remove_nav.core.costmap import CostmapConfig
 from remove_nav.core.demonstrations import DemonstrationError, Demonstrations
+from remove_nav.core.paths import write_json
 from remove_nav.core.settings import ConfigError
 
 NEAR_M = 2.0
@@ -21,8 +22,10 @@ NEAR_M = 2.0
 
 def calibrate(policy, costmap: CostmapConfig, seeds=(0, 1), free_episodes=10):
     """
-    Epistemic uncertainty on held-out obstacle-free views vs views with a novel solid
-    obstacle within ``NEAR_M`` of the robot (from the obstacle scenarios).
+    Compare the epistemic uncertainty on obstacle-free views with that near a novel obstacle.
+
+    Held-out obstacle-free views vs views with a novel solid obstacle within ``NEAR_M`` of the
+    robot (from the obstacle scenarios).
     """
     from remove_nav.core.training import calibration_summary
     from remove_sim.evaluation import free_views, obstacle_views
@@ -37,7 +40,7 @@ def calibrate(policy, costmap: CostmapConfig, seeds=(0, 1), free_episodes=10):
 
 
 def evaluate(policy, episodes: int) -> dict:
-    """The policy alone in seeded obstacle-free worlds, random goals up to 20 m away."""
+    """Drive the policy alone in seeded obstacle-free worlds, random goals up to 20 m away."""
     from tqdm import tqdm
     from remove_nav.runners.episode import drive_policy
     from remove_sim import HuskyWorld, load_scenario
@@ -130,6 +133,6 @@ def main(argv=None) -> int:
         policy.manifest['evaluation'] = evaluate(policy, args.evaluate_episodes)
     out = pathlib.Path(args.out)
     policy.save(out)
-    out.with_suffix('.json').write_text(json.dumps(policy.manifest, indent=2, default=float))
+    write_json(out.with_suffix('.json'), policy.manifest, default=float)
     print(f'wrote {out} ({out.stat().st_size / 1e3:.0f} kB) and {out.with_suffix(".json")}')
     return 0

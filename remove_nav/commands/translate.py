@@ -34,12 +34,12 @@ def main(argv=None) -> int:
     parser.add_argument('--model', metavar='GGUF', help='language model file (default: the '
                                                         'bundled SmolLM2-135M-Instruct)')
     view = parser.add_argument_group(
-        'the robot\'s view', 'ground "through it", "around the tree on the left" in the cost map '
+        "the robot's view", 'ground "through it", "around the tree on the left" in the cost map '
         'the robot builds at a pose of a seeded scenario world')
     view.add_argument('--scene', metavar='NAME', help='scenario name or YAML path')
     view.add_argument('--seed', type=int, default=0, help='scenario seed (default 0)')
     view.add_argument('--pose', type=float, nargs=3, metavar=('X', 'Y', 'YAW'),
-                      help='robot pose in the world\'s odom frame [m, m, rad]')
+                      help="robot pose in the world's odom frame [m, m, rad]")
     args = parser.parse_args(argv)
     if (args.scene is None) != (args.pose is None):
         parser.error('--scene and --pose go together')

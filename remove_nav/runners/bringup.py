@@ -1,7 +1,8 @@
 """
 Every node in one process, and the lockstep driver.
 
-``remove-nav up``, the demo and the lockstep benchmarks build the graph here. One executor spins the nodes, as ``examples_rclpy_executors/composed.py`` does (the
+``remove-nav up``, the demo and the lockstep benchmarks build the graph here. One executor
+spins the nodes, as ``examples_rclpy_executors/composed.py`` does (the
 SingleThreadedExecutor; ``--threads N`` for a MultiThreadedExecutor); the parameters come from
 ``config/remove_nav.yaml`` (or ``--params-file``), applied to each node by name, with
 ``use_sim_time`` set on every node but the simulator when it runs.
@@ -84,7 +85,7 @@ def ros_args(params_file) -> List[str]:
 @contextlib.contextmanager
 def running(nodes, context=None, threads: int = 1):
     """
-    An executor with ``nodes``; destroys them afterwards.
+    Yield an executor with ``nodes``; destroy them afterwards.
 
     :param threads: 1: rclpy's SingleThreadedExecutor, every callback in turn; more: a
         MultiThreadedExecutor of that many threads. ``remove-nav bench graph`` measured the
@@ -151,8 +152,9 @@ class Lockstep:
 
     def settle(self, limit: int = 100_000):
         """
-        Run callbacks until a wait finds none ready (in-process delivery makes a message
-        ready as it is published).
+        Run callbacks until a wait finds none ready.
+
+        In-process delivery makes a message ready as it is published.
         """
         handled = 0
         for _ in range(limit):
@@ -192,7 +194,7 @@ class Lockstep:
 
 @contextlib.contextmanager
 def in_lockstep(nodes, context=None, control_hz: float = CONTROL_HZ):
-    """A warmed-up :class:`Lockstep` of ``nodes`` for the block; destroys the nodes after."""
+    """Yield a warmed-up :class:`Lockstep` of ``nodes`` for the block; destroy the nodes after."""
     step = Lockstep(nodes, context=context, control_hz=control_hz)
     try:
         step.warm_up()

@@ -30,7 +30,8 @@ WINDOW = 5                   # L'
 # The detector in grid ticks. factor and debounce are the Husky's (the rise it needs and how
 # long it must hold); the settings counted in samples are scaled from a 20 Hz loop of minutes
 # to episodes of 10 to 30 ticks; threshold comes from calibration per policy.
-GRID_CHANGEPOINT = dict(window=5, hold_off=3, hazard=1 / 50, cap=100, warmup=20, eps_min=0.05)
+GRID_CHANGEPOINT = {'window': 5, 'hold_off': 3, 'hazard': 1 / 50, 'cap': 100, 'warmup': 20,
+                    'eps_min': 0.05}
 
 # Seed streams: demonstrations, calibration maps and evaluation maps never share a map.
 _DEMOS, _CALIBRATION, _EVALUATION = 1, 2, 3
@@ -242,7 +243,8 @@ def evaluate(space, model, policy, observer, changepoint, free, maps, translator
              settings: StudySettings, cells, near, far) -> Trained:
     """Drive the obstacle maps with and without feedback and measure."""
     from remove_nav.runners.gridworld_episode import run_episodes
-    run = dict(max_steps=settings.max_steps, max_helps=settings.max_helps, seed=settings.seed)
+    run = {'max_steps': settings.max_steps, 'max_helps': settings.max_helps,
+           'seed': settings.seed}
     with_feedback = run_episodes(maps, policy, observer, changepoint, translator, **run)
     without = run_episodes(maps, policy, observer, changepoint, None, **run)
     visited_near, visited_far = _visited(without)
@@ -272,7 +274,7 @@ def _fmt(value, digits=2):
 
 
 def markdown_table(results) -> str:
-    """The study's table: one row per observation space and model."""
+    """Return the study's table: one row per observation space and model."""
     rows = ['| observation space | model | AUROC (obstacle within 2 cells) | median uncertainty '
             'far / near [nats] | help requests per episode (far from the obstacle) | success '
             'with feedback | success without feedback |',
