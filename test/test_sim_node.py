@@ -126,7 +126,9 @@ def test_the_operator_answers_each_request_once_even_one_it_heard_only_as_a_copy
     with ros_context() as context:
         operator = ScriptedOperatorNode(context=context, parameter_overrides=[
             Parameter('scenario', value='tree'), Parameter('reply_delay_s', value=0.0)])
-        robot = Node('robot', context=context)
+        # The simulator's odometry (by name): beside anything else publishing odom the
+        # operator refuses to run, and its once-a-second check would end this test.
+        robot = Node('husky_sim', context=context)
         said = []
         robot.create_subscription(String, 'remove/instruction', lambda m: said.append(m.data),
                                   10)
