@@ -505,7 +505,8 @@ def summary(log: RunLog) -> dict:
         executed = [s for s in sequences if s.command == 'execute']
         requests.append({
             't': request.t, 'pose': None if request.pose is None else list(request.pose),
-            'reason': request.reason, 'epistemic': request.epistemic,
+            'reason': request.reason, 'lasted_s': request.lasted_s,
+            'epistemic': request.epistemic,
             'changepoint_probability': request.changepoint_probability,
             'mean_before': request.mean_before, 'mean_after': request.mean_after,
             'instructions': [x.text for x in instructions],
@@ -552,6 +553,9 @@ def _markdown(log: RunLog, paths, notes) -> str:
     for i, request in enumerate(log.help_requests):
         lines += [f'### {i + 1}. At {_seconds(request.t)}, {_pose_words(request.pose)}', '']
         lines.append(f'- **Why:** {_rise_words(request)}.')
+        if request.lasted_s > 0:
+            lines.append(f'- **Lasted** {request.lasted_s:.2f} s, until {_seconds(request.until)} '
+                         '(asked again every tick, taken as one).')
         if request.message:
             lines.append(f'- **The robot said:** "{request.message}"')
         instructions, sequences, feedback = log.responses(i)

@@ -69,12 +69,20 @@ class HelpRequest:
     :param t: time [s] on the run's clock.
     :param pose: ``(x, y, yaw)`` [m, m, rad] in ``odom``, or None.
     :param costmap: the cost map at that moment, or None when none was recorded.
+    :param until: for a stop that lasted (the same request tick after tick), its last tick
+        [s]; None for a request of one moment.
     """
 
     t: float
     pose: Optional[Tuple[float, float, float]]
     payload: dict
     costmap: Optional[CostmapSnapshot] = None
+    until: Optional[float] = None
+
+    @property
+    def lasted_s(self) -> float:
+        """Return how long the request stood [s] (0 for one moment)."""
+        return 0.0 if self.until is None else self.until - self.t
 
     def _number(self, key):
         value = self.payload.get(key)

@@ -42,6 +42,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--params-file', metavar='YAML',
                         help="node parameters to reproduce (default: the package's "
                              'config/remove_nav.yaml, with the calibrated monitor)')
+    parser.add_argument('--robot-length', type=float, metavar='M',
+                        help='length of the robot that drove the bag [m] (default: the '
+                             "Husky's 0.99 m, or the parameter file's); the emergency stop "
+                             "and blind zone are the chassis's")
+    parser.add_argument('--robot-width', type=float, metavar='M',
+                        help="its width [m] (default: the Husky's 0.67 m, or the parameter "
+                             "file's)")
     parser.add_argument('--scenario', metavar='NAME',
                         help='scenario name or YAML whose obstacles the map shows (default: '
                              'the one a simulated run names)')
@@ -84,6 +91,7 @@ def main(argv=None) -> int:
 def _replay(args, topics) -> int:
     from remove_nav.core.policy import EnsemblePolicy
     settings = ReplaySettings.from_params(args.params_file)
+    settings = settings.with_robot(args.robot_length, args.robot_width)
     policy = EnsemblePolicy.load(args.model) if args.model else EnsemblePolicy.load_default()
     bag = pathlib.Path(args.bag)
     print(f'replaying {bag}')

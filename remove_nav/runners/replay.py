@@ -35,7 +35,8 @@ import sys
 from typing import Callable, Dict, List, Optional, Tuple, Union
 
 import numpy as np
-from remove_nav.bags.reading import (latest_before, missing_topic_error, REPLAY_TOPICS,
+from remove_nav.bags.frames import laser_mount
+from remove_nav.bags.reading import (BagError, latest_before, missing_topic_error, REPLAY_TOPICS,
                                      undecodable_topics)
 from remove_nav.bags.runlog import (CostmapSnapshot, fill_poses, finish_path, HelpRequest,
                                     LOG_TOPICS, read_recording, Recording, RunLog)
@@ -45,6 +46,7 @@ from remove_nav.core.executor import StepError
 from remove_nav.core.loop import ControlPeriod, HuskyEmbodiment, LoopConfig, RemoveLoop
 from remove_nav.core.monitor import HelpMonitor, MonitorConfig
 from remove_nav.core.paths import config_dir
+from remove_nav.core.protocol import ORIGIN_POLICY
 from remove_nav.core.settings import ConfigError
 from remove_nav.core.transport import obstacle_layer_as_sent
 import yaml
@@ -60,7 +62,8 @@ class ReplaySettings:
     :param monitor: the ``uncertainty_monitor``'s settings (the calibrated detector).
     :param scan_odom_timeout_s: the cost map builder drops a scan whose latest odometry is
         this much older [s].
-    :param laser_pose: ``(x, y, yaw)`` of the laser in ``base_link``, None for base_link.
+    :param laser_pose: ``(x, y, yaw)`` of the laser in ``base_link``; None: where the bag's
+        ``tf_static`` puts it, else at base_link.
     """
 
     loop: LoopConfig = LoopConfig()
@@ -70,7 +73,26 @@ class ReplaySettings:
 
     @property
     def changepoint(self):
+        """Return the monitor's detector settings."""
         return self.monitor.changepoint
+
+    def with_robot(self, length: Optional[float] = None, width: Optional[float] = None
+                   ) -> 'ReplaySettings':
+        """
+        Return the settings for a robot of this footprint [m] (None: keep that dimension).
+
+        The emergency stop and the blind zone are the chassis', so a bag of a small robot read
+        with the Husky's 0.99 x 0.67 m stops for walls the robot passed.
+        """
+        changes = {}
+        for name, value in (('body_half_length', length), ('body_half_width', width)):
+            if value is not None:
+                if not (isinstance(value, (int, float)) and 0.05 <= value <= 10.0):
+                    what = name.split('_')[-1]
+                    raise ConfigError(f"the robot's {what} must be 0.05 to 10 m, got {value!r}")
+                changes[name] = value / 2.0
+        return dataclasses.replace(self, loop=dataclasses.replace(self.loop, **changes)) \
+            if changes else self
 
     @classmethod
     def from_params(cls, path=None) -> 'ReplaySettings':
@@ -164,12 +186,36 @@ def replay_bag(path, goal=None, topics: Optional[Dict[str, str]] = None, policy=
     for role, option in (('scan', '--scan-topic'), ('odom', '--odom-topic')):
         if not (rec.scans if role == 'scan' else rec.odom):
             raise missing_topic_error(path, wanted[role], rec.skipped, option)
+    settings, mount_note = _with_mount(path, wanted['scan'], settings)
     if policy is None:
         from remove_nav.core.policy import EnsemblePolicy
         policy = EnsemblePolicy.load_default()
     run = _Replay(rec, policy, settings, goal)
     run.run(_Progress(run.ticks, progress))
+    run.log.notes.insert(0, mount_note)
     return run.log, [h.t for h in run.log.help_requests]
+
+
+def _with_mount(path, scan_topic, settings):
+    """
+    Return the settings with the laser where the bag says, and a note saying where it is.
+
+    A parameter file that sets ``laser_x``, ``laser_y`` or ``laser_yaw`` wins over the bag.
+    """
+    if settings.laser_pose is not None:
+        x, y, yaw = settings.laser_pose
+        return settings, (f'laser at x {x:+.3f} m, y {y:+.3f} m, yaw {math.degrees(yaw):+.1f} '
+                          'deg in base_link (from the parameter file)')
+    mount = laser_mount(path, scan_topic)
+    if mount is None:
+        return settings, ("laser taken at base_link: the bag has no tf_static from the scan's "
+                          "frame to base_link or base_footprint (set costmap_builder's "
+                          'laser_x, laser_y, laser_yaw in --params-file if it is elsewhere)')
+    if mount.upside_down:
+        raise BagError(f'{path}: the {mount.describe()} is upside down (its z axis points '
+                       'down): its bearings run clockwise, which the cost map builder cannot '
+                       'read; mirror the scans first')
+    return dataclasses.replace(settings, laser_pose=mount.pose), mount.describe()
 
 
 class _Replay:
@@ -313,6 +359,16 @@ class _Replay:
         return obstacle_layer_as_sent(grid, self.costmap)
 
     def _record(self, request, tick, pose, obstacle, goal):
+        # Taken as answered at once, a stop that lasts (the emergency stop with something
+        # still in the way) asks again every tick: one entry, with how long it lasted.
+        last = self.log.help_requests[-1] if self.log.help_requests else None
+        period = 1.0 / self.settings.loop.control_hz
+        if last is not None and request.get('origin') == ORIGIN_POLICY and \
+                last.payload.get('origin') == ORIGIN_POLICY and \
+                last.payload.get('reason') == request.get('reason') and \
+                tick - (last.until if last.until is not None else last.t) <= 1.5 * period:
+            last.until = tick
+            return
         cfg = self.costmap
         snapshot = None
         try:
