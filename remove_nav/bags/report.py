@@ -551,40 +551,7 @@ def _markdown(log: RunLog, paths, notes) -> str:
                   else 'The robot would not have asked for help.', '']
     units = _units()
     for i, request in enumerate(log.help_requests):
-        lines += [f'### {i + 1}. At {_seconds(request.t)}, {_pose_words(request.pose)}', '']
-        lines.append(f'- **Why:** {_rise_words(request)}.')
-        if request.lasted_s > 0:
-            lines.append(f'- **Lasted** {request.lasted_s:.2f} s, until {_seconds(request.until)} '
-                         '(asked again every tick, taken as one).')
-        if request.message:
-            lines.append(f'- **The robot said:** "{request.message}"')
-        instructions, sequences, feedback = log.responses(i)
-        # A replay's requests are its own; what the operator said belongs to the recorded run.
-        was = 'Recorded ' if log.kind == 'replay' else ''
-        for instruction in instructions:
-            lines.append(f'- **{was}{"i" if was else "I"}nstruction** at '
-                         f'{_seconds(instruction.t)}: "{instruction.text}"')
-        if log.kind == 'run' and not instructions:
-            lines.append('- **Instruction:** none recorded.')
-        for fb in feedback:
-            if fb.status in ('rejected', 'confirm', 'cancelled'):
-                lines.append(f'- **{was}{"l" if was else "L"}anguage feedback** ({fb.status}) '
-                             f'at {_seconds(fb.t)}: {fb.message}')
-        for seq in sequences:
-            if seq.command == 'execute':
-                via = f' (by the {seq.source})' if seq.source else ''
-                lines.append(f'- **Became the steps**{via}: {format_steps(seq.steps, units)}')
-            else:
-                lines.append(f'- **Operator command:** {seq.command} at {_seconds(seq.t)}')
-        back = next((t for t, mode, _ in log.mode_changes
-                     if t > request.t and mode == NAVIGATING), None)
-        if back is not None:
-            lines.append(f'- **{"The recorded run moved" if was else "Moved"} on** under the '
-                         f'policy at {_seconds(back)} ({back - request.t:.1f} s after asking).')
-        key = f'costmap_{i + 1}'
-        if key in paths:
-            lines += ['', f'![Cost map at help request {i + 1}]({paths[key].name})']
-        lines.append('')
+        lines += _request_lines(log, i, request, paths, units)
     lines += ['## Uncertainty over time', '',
               f'![Epistemic uncertainty and changepoint probability]'
               f'({paths["uncertainty"].name})', '']
@@ -602,3 +569,42 @@ def _markdown(log: RunLog, paths, notes) -> str:
     if notes:
         lines += ['## Notes', ''] + [f'- {note}' for note in notes] + ['']
     return '\n'.join(lines)
+
+
+def _request_lines(log: RunLog, i: int, request, paths, units) -> List[str]:
+    """Return the report's section on help request ``i``: why, what was said, what followed."""
+    lines = [f'### {i + 1}. At {_seconds(request.t)}, {_pose_words(request.pose)}', '']
+    lines.append(f'- **Why:** {_rise_words(request)}.')
+    if request.lasted_s > 0:
+        lines.append(f'- **Lasted** {request.lasted_s:.2f} s, until {_seconds(request.until)} '
+                     '(asked again every tick, taken as one).')
+    if request.message:
+        lines.append(f'- **The robot said:** "{request.message}"')
+    instructions, sequences, feedback = log.responses(i)
+    # A replay's requests are its own; what the operator said belongs to the recorded run.
+    was = 'Recorded ' if log.kind == 'replay' else ''
+    for instruction in instructions:
+        lines.append(f'- **{was}{"i" if was else "I"}nstruction** at '
+                     f'{_seconds(instruction.t)}: "{instruction.text}"')
+    if log.kind == 'run' and not instructions:
+        lines.append('- **Instruction:** none recorded.')
+    for fb in feedback:
+        if fb.status in ('rejected', 'confirm', 'cancelled'):
+            lines.append(f'- **{was}{"l" if was else "L"}anguage feedback** ({fb.status}) '
+                         f'at {_seconds(fb.t)}: {fb.message}')
+    for seq in sequences:
+        if seq.command == 'execute':
+            via = f' (by the {seq.source})' if seq.source else ''
+            lines.append(f'- **Became the steps**{via}: {format_steps(seq.steps, units)}')
+        else:
+            lines.append(f'- **Operator command:** {seq.command} at {_seconds(seq.t)}')
+    back = next((t for t, mode, _ in log.mode_changes
+                 if t > request.t and mode == NAVIGATING), None)
+    if back is not None:
+        lines.append(f'- **{"The recorded run moved" if was else "Moved"} on** under the '
+                     f'policy at {_seconds(back)} ({back - request.t:.1f} s after asking).')
+    key = f'costmap_{i + 1}'
+    if key in paths:
+        lines += ['', f'![Cost map at help request {i + 1}]({paths[key].name})']
+    lines.append('')
+    return lines
