@@ -1,55 +1,17 @@
 """Write real rosbag2 files (sqlite3 or mcap) of a simulated drive, with rosbags."""
 
-import math
-
+from remove_nav.bags.writer import header as _header
+from remove_nav.bags.writer import odom_msg, scan_msg, T, twist_stamped, TYPESTORE
 from remove_sim import HuskyWorld, load_scenario
 from remove_sim.expert import GoalSeeker
 from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import get_typestore, Stores
 
-TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-T = TYPESTORE.types
-
-
-def _stamp(seconds):
-    sec = int(seconds)
-    return T['builtin_interfaces/msg/Time'](sec=sec, nanosec=int((seconds - sec) * 1e9))
-
-
-def _header(seconds, frame):
-    return T['std_msgs/msg/Header'](stamp=_stamp(seconds), frame_id=frame)
-
-
-def scan_msg(scan, seconds):
-    import numpy as np
-    return T['sensor_msgs/msg/LaserScan'](
-        header=_header(seconds, 'base_link'), angle_min=scan.angle_min,
-        angle_max=scan.angle_max, angle_increment=scan.angle_increment, time_increment=0.0,
-        scan_time=0.1, range_min=scan.range_min, range_max=scan.range_max,
-        ranges=np.asarray(scan.ranges, dtype=np.float32), intensities=np.array([], np.float32))
-
-
-def odom_msg(pose, velocity, seconds):
-    x, y, yaw = pose
-    v3 = T['geometry_msgs/msg/Vector3']
-    q = T['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
-    point = T['geometry_msgs/msg/Point'](x=x, y=y, z=0.0)
-    pose_msg = T['geometry_msgs/msg/Pose'](position=point, orientation=q)
-    twist = T['geometry_msgs/msg/Twist'](linear=v3(x=velocity[0], y=0.0, z=0.0),
-                                         angular=v3(x=0.0, y=0.0, z=velocity[1]))
-    import numpy as np
-    return T['nav_msgs/msg/Odometry'](
-        header=_header(seconds, 'odom'), child_frame_id='base_link',
-        pose=T['geometry_msgs/msg/PoseWithCovariance'](pose=pose_msg, covariance=np.zeros(36)),
-        twist=T['geometry_msgs/msg/TwistWithCovariance'](twist=twist, covariance=np.zeros(36)))
+__all__ = ['_header', 'cmd_msg', 'odom_msg', 'scan_msg', 'T', 'TYPESTORE', 'write_drive_bag']
 
 
 def cmd_msg(v, omega, seconds):
-    v3 = T['geometry_msgs/msg/Vector3']
-    return T['geometry_msgs/msg/TwistStamped'](
-        header=_header(seconds, 'base_link'),
-        twist=T['geometry_msgs/msg/Twist'](linear=v3(x=v, y=0.0, z=0.0),
-                                           angular=v3(x=0.0, y=0.0, z=omega)))
+    """Return the TwistStamped the drive's commands are recorded as."""
+    return twist_stamped(v, omega, seconds)
 
 
 def write_drive_bag(path, scenario='tree', seconds=8.0, storage='sqlite3', topics=None,
