@@ -22,6 +22,13 @@ Schema (``config/scenarios/*.yaml``)::
       obstacle_xy: 0.2       # uniform jitter [m] of every obstacle (each its own draw)
       random_goal: {min_distance: 3.0, max_distance: 20.0}   # goal in a random direction
 
+An indoor site instead of start, goal, obstacles and randomize (:mod:`remove_sim.sites`)::
+
+    site: {family: office, blocked: false, kinds: [corridor, room, doorway]}   # kinds optional
+
+draws walls, furniture, start and goal from the seed; ``blocked: true`` adds something new
+across the straight way to the same layout.
+
 ``kind: solid`` stops the robot and counts as a collision; ``kind: pliable`` (curtain, table
 cloth, tall grass) is seen by the LiDAR but the robot passes through it. Every obstacle may
 carry a ``name`` (``table_cloth``, ``tree``) used in reports and by the scripted operator.
@@ -35,6 +42,7 @@ from typing import Optional, Tuple
 import numpy as np
 from remove_nav.core.paths import config_dir
 from remove_nav.core.settings import ConfigError
+from remove_sim import sites
 import yaml
 
 SHAPES = ('box', 'cylinder', 'wall')
@@ -156,13 +164,18 @@ class Scenario:
     randomize: Randomize = Randomize()
     description: str = ''
     source: str = ''
+    site: Optional[sites.SiteSpec] = None
 
     def sample(self, seed: Optional[int]) -> 'Scenario':
         """
         Draw the concrete scenario for ``seed``: start, goal and obstacles jittered as configured.
 
         ``seed=None`` returns the scenario as written. The result has no randomisation left.
+        A site's scenario is the layout of ``seed`` (of seed 0 for None): its walls, furniture
+        and what is new are the obstacles, and the result has no site left.
         """
+        if self.site is not None:
+            return self._sample_site(0 if seed is None else seed)
         r = self.randomize
         if seed is None or r == Randomize():
             return dataclasses.replace(self, randomize=Randomize())
@@ -187,6 +200,28 @@ class Scenario:
         return dataclasses.replace(
             self, start=Pose2D(float(sx), float(sy), float(syaw)),
             goal=Pose2D(float(gx), float(gy)), obstacles=obstacles, randomize=Randomize())
+
+    def layout(self, seed: Optional[int]) -> Optional[sites.Layout]:
+        """Return the site's layout of ``seed`` (seed 0 for None), or None without a site."""
+        if self.site is None:
+            return None
+        return self._site_layout(0 if seed is None else seed)
+
+    def _site_layout(self, seed) -> sites.Layout:
+        try:
+            return self.site.layout(seed)
+        except ValueError as exc:
+            raise ScenarioError(f'{self.source or self.name}: site: {exc}') from None
+
+    def _sample_site(self, seed) -> 'Scenario':
+        site = self._site_layout(seed)
+        f = _Fields(self.source or self.name)
+        obstacles = tuple(_parse_obstacle(f, piece, f'site seed {seed}: obstacles[{i}]')
+                          for i, piece in enumerate(site.obstacles))
+        words = f'{self.description} ' if self.description else ''
+        return dataclasses.replace(
+            self, start=Pose2D(*site.start), goal=Pose2D(*site.goal), obstacles=obstacles,
+            randomize=Randomize(), site=None, description=f'{words}({site.description})')
 
     @property
     def straight_line_distance(self) -> float:
@@ -229,15 +264,17 @@ class _Fields:
 def _parse(data, source) -> Scenario:
     f = _Fields(source)
     top = f.mapping(data, 'top level', {'name', 'description', 'time_limit_s', 'goal_tolerance',
-                                        'start', 'goal', 'lidar', 'obstacles', 'randomize'})
-    for key in ('name', 'start', 'goal'):
+                                        'start', 'goal', 'lidar', 'obstacles', 'randomize',
+                                        'site'})
+    site = _parse_site(f, top) if 'site' in top else None
+    for key in ('name',) if site else ('name', 'start', 'goal'):
         if key not in top:
             raise ScenarioError(f'{source}: missing required field {key!r}')
     name = top['name']
     if not isinstance(name, str) or not name:
         f.fail('name', 'a non-empty string', name)
-    start = f.mapping(top['start'], 'start', {'x', 'y', 'yaw'})
-    goal = f.mapping(top['goal'], 'goal', {'x', 'y'})
+    start = f.mapping(top.get('start', {'x': 0.0, 'y': 0.0}), 'start', {'x', 'y', 'yaw'})
+    goal = f.mapping(top.get('goal', {'x': 0.0, 'y': 0.0}), 'goal', {'x', 'y'})
     lidar_data = f.mapping(top.get('lidar') or {}, 'lidar',
                            {fl.name for fl in dataclasses.fields(LidarSpec)})
     beams = lidar_data.get('beams', LidarSpec.beams)
@@ -288,7 +325,23 @@ def _parse(data, source) -> Scenario:
         goal=Pose2D(f.number(goal, 'x', 'goal'), f.number(goal, 'y', 'goal')),
         time_limit_s=f.number(top, 'time_limit_s', '', 120.0, positive=True),
         goal_tolerance=f.number(top, 'goal_tolerance', '', 0.5, positive=True),
-        lidar=lidar, obstacles=tuple(obstacles), randomize=randomize)
+        lidar=lidar, obstacles=tuple(obstacles), randomize=randomize, site=site)
+
+
+def _parse_site(f, top) -> sites.SiteSpec:
+    """Read the ``site:`` section; a site draws start, goal and obstacles, so none is given."""
+    drawn = sorted({'start', 'goal', 'obstacles', 'randomize'} & set(top))
+    if drawn:
+        raise ScenarioError(f'{f.source}: site: a site draws start, goal and obstacles from '
+                            f'the seed; remove {drawn}')
+    data = f.mapping(top['site'], 'site', {'family', 'blocked', 'kinds'})
+    family = data.get('family')
+    if family not in sites.FAMILIES:
+        f.fail('site.family', f'one of {list(sites.FAMILIES)}', family)
+    kinds = data.get('kinds', list(sites.KINDS))
+    if not isinstance(kinds, list) or not kinds or any(k not in sites.KINDS for k in kinds):
+        f.fail('site.kinds', f'a non-empty list of {list(sites.KINDS)}', kinds)
+    return sites.SiteSpec(family, _flag(f, data, 'blocked', 'site', False), tuple(kinds))
 
 
 def _flag(f, data, key, where, default) -> bool:

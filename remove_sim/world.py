@@ -328,15 +328,22 @@ class HuskyWorld:
             self.goal_reached = True
 
     # --- sensing -------------------------------------------------------------------------
-    def scan(self) -> Scan:
+    def scan(self, mount=None) -> Scan:
         """
         Cast the LiDAR's beams from the sensor origin at the scan height.
 
+        :param mount: ``(x, y, yaw)`` of the laser in base_link [m, m, rad], as a robot's
+            ``tf_static`` gives it (the bearings are the laser's own); None: at base_link.
         :return: a :class:`Scan`; +inf where a beam has no return within range_max, -inf where
             the return is closer than range_min (REP-117).
         """
         lidar = self.scenario.lidar
         x, y, yaw = self.pose()
+        if mount is not None:
+            mx, my, myaw = (float(v) for v in mount)
+            x += math.cos(yaw) * mx - math.sin(yaw) * my
+            y += math.sin(yaw) * mx + math.cos(yaw) * my
+            yaw += myaw
         c, s = math.cos(yaw), math.sin(yaw)
         dirs = self._beam_dirs @ np.array([[c, s], [-s, c]])
         n = len(dirs)

@@ -41,6 +41,7 @@ def test_a_tiny_run_writes_the_table_the_checks_read(tmp_path, capsys):
     assert all(h['instruction'] for r in trials if r['method'] == 'remove' for h in r['helps'])
     free = report['free_driving']
     assert free['distance_m'] >= 10.0 and report['false_help_per_100m'] >= 0.0
+    assert 'scenario' not in free, 'open ground unless --free-scenario says otherwise'
     md = out.with_suffix('.md').read_text()
     assert '| success % | DWA |' in md and '(0)' in md, 'the paper beside ours'
     assert out.with_suffix('.png').stat().st_size > 10_000
@@ -62,11 +63,46 @@ def test_a_false_request_is_one_with_nothing_within_2_m_ahead():
     (['--trials', '0'], '--trials must be at least 1'),
     (['--scenarios', 'scenario9'], 'unknown scenario scenario9'),
     (['--methods', 'nav2'], 'unknown method nav2'),
+    (['--free-scenario', 'moon'], 'unknown scenario moon'),
 ])
 def test_bad_arguments_say_what_is_wrong(argv, message, capsys):
     with pytest.raises(SystemExit) as exc:
         table.run(argv)
     assert exc.value.code == 2 and message in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_free_scenario_drives_the_obstacle_free_part_in_its_layouts(tmp_path, monkeypatch):
+    driven = []
+    run_trial = table.run_trial
+
+    def spy(task):
+        record = run_trial(task)
+        driven.append((task, record))
+        return record
+
+    monkeypatch.setattr(table, 'run_trial', spy)
+    out = tmp_path / 'table.json'
+    table.run(['--trials', '1', '--scenarios', 'office_blocked', '--methods', 'remove',
+               '--free-scenario', 'office', '--free-distance', '10', '--jobs', '1',
+               '--no-figure', '--json', str(out)])
+    report = json.loads(out.read_text())
+    free = [record for task, record in driven if task.seed >= table.FREE_SEED]
+    assert free and all(r['scenario'] == 'office' for r in free)
+    assert [r['scenario'] for _, r in driven if r not in free] == ['office_blocked']
+    summary = report['free_driving']
+    assert summary['scenario'] == 'office'
+    # Every request in the obstacle-free sites counts as false, walls within 2 m or not.
+    helps = [h for r in free for h in r['helps']]
+    distance = sum(r['path_length'] for r in free)
+    assert summary['help_requests'] == len(helps)
+    assert summary['distance_m'] == pytest.approx(distance, abs=0.1)
+    assert report['false_help_per_100m'] == pytest.approx(100.0 * len(helps) / distance)
+    cell = report['scenarios']['office_blocked']['remove']
+    assert 0.0 <= cell['asked_before_contact'] <= 1.0
+    md = out.with_suffix('.md').read_text()
+    assert '### Obstacle-free driving in office layouts' in md
+    assert '| office_blocked | RE-MOVE |' in md and 'success % | DWA' not in md
 
 
 @pytest.mark.slow

@@ -45,7 +45,7 @@ class Mount:
 
     def describe(self) -> str:
         """Say where the laser is, for a report's notes."""
-        return (f'laser {self.frame} at x {self.x:+.3f} m, y {self.y:+.3f} m, yaw '
+        return (f'the laser ({self.frame}) at x {self.x:+.3f} m, y {self.y:+.3f} m, yaw '
                 f"{math.degrees(self.yaw):+.1f} deg in {self.base} (from the bag's tf_static)")
 
 

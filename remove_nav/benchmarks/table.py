@@ -15,6 +15,11 @@ requests per 100 m over at least a kilometre, seeds apart from those the monitor
 calibrated on). In-process by default: the same cores as the ROS nodes, stepped together,
 deterministic for a seed.
 
+The obstacle-free driving is in ``train``'s open ground unless ``--free-scenario`` names another
+scenario (``office``: indoor sites with nothing new in them); every request there counts as a
+false one, whatever is within 2 m (a wall always is). Any scenario beside scenarios 1-3 (the
+outdoor ones, ``office_blocked``) also reports how often RE-MOVE asked before contact.
+
 An episode ends at the goal, at a collision, at the scenario's time limit, or when the base
 has not moved ``--give-up`` seconds (a robot waiting for an answer that never comes, or DWA
 frozen in front of a wall, stays so until the time limit: the outcome is the same, the
@@ -334,26 +339,38 @@ def markdown(report: dict) -> str:
         lines.append(f'| {label} | {LABELS["remove"]} | '
                      + ' | '.join(_fmt(sc[s]['remove'].get(key)) if 'remove' in sc[s] else '-'
                                   for s in names) + ' |')
+    if not names:
+        lines = []   # none of scenarios 1-3 was run: no empty table
     outdoor = [s for s in OUTDOOR if s in sc]
     if outdoor:
-        lines += ['', '### Outdoor: a single solid obstacle on the way', '',
-                  '| scenario | method | success % | traj. length | help requests / episode | '
-                  'asked before contact % |', '|---|---|---|---|---|---|']
-        for s in outdoor:
-            for m in METHODS:
-                if m in sc[s]:
-                    c = sc[s][m]
-                    before = c.get('asked_before_contact')
-                    lines.append(f'| {s} | {LABELS[m]} | {_fmt(c["success_rate"], True)} | '
-                                 f'{_fmt(c["trajectory_length"])} | '
-                                 f'{_fmt(c["help_requests_per_episode"])} | '
-                                 f'{_fmt(before, True)} |')
+        lines += _others(sc, outdoor, 'Outdoor: a single solid obstacle on the way')
+    others = [s for s in sc if s not in SCENARIOS + OUTDOOR]
+    if others:
+        lines += _others(sc, others, 'Other scenarios')
     free = report.get('free_driving')
     if free:
-        lines += ['', f'### Obstacle-free driving: {free["distance_m"]:.0f} m in '
+        where = f' in {free["scenario"]} layouts' if 'scenario' in free else ''
+        lines += ['', f'### Obstacle-free driving{where}: {free["distance_m"]:.0f} m in '
                   f'{free["episodes"]} episodes: {free["help_requests"]} help requests, '
                   f'{_fmt(free["false_help_per_100m"])} per 100 m']
     return '\n'.join(lines) + '\n'
+
+
+def _others(sc, names, title) -> List[str]:
+    """Make the rows of scenarios outside the paper's table: success, length, when it asked."""
+    lines = ['', f'### {title}', '',
+             '| scenario | method | success % | traj. length | help requests / episode | '
+             'asked before contact % |', '|---|---|---|---|---|---|']
+    for s in names:
+        for m in METHODS:
+            if m in sc[s]:
+                c = sc[s][m]
+                before = c.get('asked_before_contact')
+                lines.append(f'| {s} | {LABELS[m]} | {_fmt(c["success_rate"], True)} | '
+                             f'{_fmt(c["trajectory_length"])} | '
+                             f'{_fmt(c["help_requests_per_episode"])} | '
+                             f'{_fmt(before, True)} |')
+    return lines
 
 
 def figure(report: dict, records: List[dict], path: pathlib.Path):
@@ -479,6 +496,10 @@ def _parser():
                    help='obstacle-free driving for the false-alarm rate [m]; 0: skip it')
     p.add_argument('--scenarios', default=','.join(SCENARIOS + OUTDOOR),
                    help='comma-separated scenarios')
+    p.add_argument('--free-scenario', metavar='NAME',
+                   help="drive the obstacle-free part in this scenario's layouts instead of "
+                        f"{FREE_SCENARIO}'s open ground (office: indoor sites); every request "
+                        'there counts as false, since nothing new is there')
     p.add_argument('--methods', default=','.join(METHODS), help='comma-separated methods')
     p.add_argument('--give-up', type=float, default=20.0, metavar='S',
                    help='end an episode when the base has not moved for this long [s]')
@@ -511,6 +532,8 @@ def _check(args, parser):
     known = set(list_scenarios())
     scenarios = [s for s in args.scenarios.split(',') if s]
     unknown = [s for s in scenarios if s not in known]
+    if args.free_scenario is not None and args.free_scenario not in known:
+        unknown.append(args.free_scenario)
     if unknown:
         parser.error(f'unknown scenario {", ".join(unknown)}; known: {", ".join(sorted(known))}')
     methods = [m for m in args.methods.split(',') if m]
@@ -532,7 +555,8 @@ def _drive_free(args, pool) -> List[dict]:
     """Obstacle-free episodes, in batches, until ``--free-distance`` metres are driven."""
     records, seed, batch = [], FREE_SEED, 16
     while sum(r['path_length'] for r in records) < args.free_distance:
-        tasks = [Task(FREE_SCENARIO, 'remove', seed + i, args.give_up, ros=args.ros)
+        tasks = [Task(args.free_scenario or FREE_SCENARIO, 'remove', seed + i, args.give_up,
+                      ros=args.ros)
                  for i in range(batch)]
         seed += batch
         driven = sum(r['path_length'] for r in records)
@@ -564,13 +588,15 @@ def run(argv=None) -> dict:
         for m in methods:
             rs = [r for r in records if r['scenario'] == s and r['method'] == m]
             cells[s][m] = summarise(rs)
-            if s in OUTDOOR and m != 'dwa':
+            if s not in SCENARIOS and m != 'dwa':
                 cells[s][m]['asked_before_contact'] = sum(
                     bool(r['helps']) and not (r['collided'] and r['helps'][0]['time'] >= r['time'])
                     for r in rs) / len(rs)
     report = {'scenarios': cells, 'trials': args.trials, 'seed': args.seed,
               'paper': PAPER, 'false_help_per_100m': None, 'phrasing': args.phrasing}
     if free is not None:
+        if args.free_scenario is not None:
+            free['scenario'] = args.free_scenario
         report['free_driving'] = free
         report['false_help_per_100m'] = free['false_help_per_100m']
     report['wall_time_s'] = round(time.monotonic() - started, 1)

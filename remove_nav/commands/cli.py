@@ -68,6 +68,9 @@ COMMANDS = {
                   "calibrate the uncertainty monitor on a policy's obstacle-free driving"),
     'record': ('remove_nav.commands.record',
                'record topics of a running ROS 2 graph into a rosbag2 (no ros2 CLI needed)'),
+    'record-drive': ('remove_nav.commands.record_drive',
+                     'record a simulated drive around an indoor site, as a teleop bag of the '
+                     "owner's robot would look"),
     'replay': ('remove_nav.commands.replay',
                'run the stack offline over a rosbag2: when and why would it have asked for '
                'help? (--publish plays it live)'),
