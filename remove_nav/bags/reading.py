@@ -401,6 +401,54 @@ def scan_arrays(msg) -> dict:
             'intensities': np.asarray(msg.intensities, dtype=np.float32)}
 
 
+def read_streams(path, topics: Dict[str, str], required: Sequence[str] = (),
+                 skipped: Optional[dict] = None) -> Dict[str, List[Tuple[int, object]]]:
+    """
+    Read the messages of a few topics by role, each role's in receive order.
+
+    :param topics: ``{role: topic name}`` (a leading ``/`` is optional).
+    :param required: roles that must have messages.
+    :param skipped: filled with ``{topic: reason}`` for topics that cannot be decoded.
+    :return: ``{role: [(receive_time_ns, message), ...]}``.
+    :raises BagError: naming the first required topic without messages and the bag's topics.
+    """
+    skipped = {} if skipped is None else skipped
+    sinks = {topic.lstrip('/'): [] for topic in topics.values()}
+    for topic, stamp, msg in read_messages(path, sinks, skipped):
+        sinks[topic].append((stamp, msg))
+    streams = {role: sinks[topic.lstrip('/')] for role, topic in topics.items()}
+    for role in required:
+        name = topics[role]
+        if not streams[role]:
+            why = f' ({skipped[name.lstrip("/")]})' if name.lstrip('/') in skipped else ''
+            raise BagError(f'bag {path} has no messages on {name!r}{why}; topics in the bag: '
+                           f'{sorted(topic_types(path))}')
+    return streams
+
+
+def commanded_scans(scans, odoms, cmds, max_command_delay_s: float = 0.5,
+                    require_command: bool = True) -> Iterator[Tuple[int, object, int, object]]:
+    """
+    Pair each scan with the latest odometry before it and the first command after it.
+
+    :param scans: ``[(receive_time_ns, LaserScan)]``; :param odoms: the same of Odometry;
+        :param cmds: the same of Twist or TwistStamped, all in receive order.
+    :param max_command_delay_s: a command later than this after the scan does not count.
+    :param require_command: skip scans without such a command; else they come with None.
+    :return: ``(scan stamp [ns], scan, index into odoms, command or None)`` per usable scan.
+    """
+    odom_t = np.array([s for s, _ in odoms])
+    cmd_t = np.array([s for s, _ in cmds])
+    delay_ns = max_command_delay_s * 1e9
+    for stamp, scan in scans:
+        i = np.searchsorted(odom_t, stamp, side='right') - 1
+        j = np.searchsorted(cmd_t, stamp, side='left')
+        commanded = j < len(cmd_t) and cmd_t[j] - stamp <= delay_ns
+        if i < 0 or (require_command and not commanded):
+            continue
+        yield stamp, scan, int(i), cmds[j][1] if commanded else None
+
+
 def demonstrations_from_bag(path, action_set: ActionSet, costmap: CostmapConfig, *,
                             scan_topic='scan', odom_topic='odom', goal_topic='goal_pose',
                             cmd_topic='cmd_vel', goal=None, max_command_delay_s=0.5):
@@ -415,28 +463,15 @@ def demonstrations_from_bag(path, action_set: ActionSet, costmap: CostmapConfig,
     :raises BagError: naming the topics that are missing.
     """
     skipped = {}
-    scans, odoms, goals, cmds = [], [], [], []
-    sinks = {scan_topic.lstrip('/'): scans, odom_topic.lstrip('/'): odoms,
-             goal_topic.lstrip('/'): goals, cmd_topic.lstrip('/'): cmds}
-    for topic, stamp, msg in read_messages(path, sinks, skipped):
-        sinks[topic].append((stamp, msg))
-    for name, sink in ((scan_topic, scans), (odom_topic, odoms), (cmd_topic, cmds)):
-        if not sink:
-            why = f' ({skipped[name.lstrip("/")]})' if name.lstrip('/') in skipped else ''
-            raise BagError(f'bag {path} has no messages on {name!r}{why}; topics in the bag: '
-                           f'{sorted(topic_types(path))}')
-    odom_t = np.array([s for s, _ in odoms])
-    cmd_t = np.array([s for s, _ in cmds])
+    streams = read_streams(path, {'scan': scan_topic, 'odom': odom_topic, 'goal': goal_topic,
+                                  'cmd': cmd_topic}, ('scan', 'odom', 'cmd'), skipped)
+    scans, odoms, goals = streams['scan'], streams['odom'], streams['goal']
     goal_t = np.array([s for s, _ in goals]) if goals else np.array([])
     fallback_goal = goal if goal is not None else odometry_pose(odoms[-1][1])[:2]
     builder = CostmapBuilder(costmap)
     records = []
-    delay_ns = max_command_delay_s * 1e9
-    for stamp, scan in scans:
-        i = np.searchsorted(odom_t, stamp, side='right') - 1
-        j = np.searchsorted(cmd_t, stamp, side='left')
-        if i < 0 or j >= len(cmd_t) or cmd_t[j] - stamp > delay_ns:
-            continue
+    for stamp, scan, i, cmd in commanded_scans(scans, odoms, streams['cmd'],
+                                               max_command_delay_s):
         pose = odometry_pose(odoms[i][1])
         k = np.searchsorted(goal_t, stamp, side='right') - 1 if len(goal_t) else -1
         target = ((goals[k][1].pose.position.x, goals[k][1].pose.position.y) if k >= 0
@@ -447,7 +482,7 @@ def demonstrations_from_bag(path, action_set: ActionSet, costmap: CostmapConfig,
             continue
         records.append((grid.astype(np.float16), math.hypot(target[0] - pose[0],
                                                             target[1] - pose[1]),
-                        pose, target, snap_to_action(*twist_of(cmds[j][1]), action_set),
+                        pose, target, snap_to_action(*twist_of(cmd), action_set),
                         (stamp - scans[0][0]) * 1e-9))
     if not records:
         raise BagError(f'bag {path}: no scan had odometry before it and a command after it '

@@ -66,6 +66,9 @@ COMMANDS = {
               'train the ensemble policy on demonstrations and calibrate its uncertainty'),
     'calibrate': ('remove_nav.commands.calibrate',
                   "calibrate the uncertainty monitor on a policy's obstacle-free driving"),
+    'adapt': ('remove_nav.commands.adapt',
+              'make a policy and a calibrated monitor from bags of ordinary driving of a robot '
+              'in its place'),
     'record': ('remove_nav.commands.record',
                'record topics of a running ROS 2 graph into a rosbag2 (no ros2 CLI needed)'),
     'record-drive': ('remove_nav.commands.record_drive',
