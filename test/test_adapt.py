@@ -76,6 +76,7 @@ def test_a_recorded_drive_becomes_a_policy_and_a_params_file(site_bag, tmp_path,
     # The last 30 % of the time is held out: roughly 30 % of the path at a steady pace.
     assert 0.15 < result['held_out_m'] / driven < 0.45
     settings = ReplaySettings.from_params(out / 'remove_nav.yaml')
+    assert settings.model_path == str((out / 'policy.pt').resolve())
     assert settings.laser_pose == pytest.approx((0.1, 0.0, 0.0))
     assert settings.changepoint.threshold >= 0.8
     assert settings.changepoint.baseline == pytest.approx(result['monitor']['baseline'],

@@ -64,6 +64,7 @@ def test_a_false_request_is_one_with_nothing_within_2_m_ahead():
     (['--scenarios', 'scenario9'], 'unknown scenario scenario9'),
     (['--methods', 'nav2'], 'unknown method nav2'),
     (['--free-scenario', 'moon'], 'unknown scenario moon'),
+    (['--ros', '--params-file', 'x.yaml'], '--params-file runs in-process only'),
 ])
 def test_bad_arguments_say_what_is_wrong(argv, message, capsys):
     with pytest.raises(SystemExit) as exc:
@@ -120,3 +121,13 @@ def test_the_same_trials_run_through_the_ros_graph(tmp_path):
     assert all(t['ros'] for t in trials)
     asked = [h for t in trials if t['method'] == 'remove' for h in t['helps']]
     assert all(h['status'] == 'ok' and h['instruction'] for h in asked), asked
+
+
+def test_a_parameter_file_s_policy_is_the_one_that_drives(tmp_path):
+    params = tmp_path / 'params.yaml'
+    params.write_text('policy:\n  ros__parameters:\n    model_path: ' + str(tmp_path / 'none.pt')
+                      + '\n')
+    with pytest.raises(FileNotFoundError, match='no policy file at .*none.pt'):
+        table.run(['--trials', '1', '--scenarios', 'scenario1', '--methods', 'remove',
+                   '--free-distance', '0', '--no-figure', '--jobs', '1',
+                   '--json', str(tmp_path / 't.json'), '--params-file', str(params)])

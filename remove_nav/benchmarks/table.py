@@ -33,7 +33,7 @@ import multiprocessing
 import pathlib
 import sys
 import time
-from typing import List
+from typing import List, Optional
 
 import numpy as np
 
@@ -74,26 +74,39 @@ class Task:
     keep_path: bool = False
     ros: bool = False
     phrasing: str = 'metric'
+    params: Optional[str] = None
 
 
 # --- one trial (runs in a worker process) -----------------------------------------------------
 _PARTS = {}
 
 
-def _parts():
-    """Return the shipped policy, the monitor's calibrated detector settings and the translator."""
-    if not _PARTS:
+def _parts(params: Optional[str] = None):
+    """
+    Return the policy, the monitor's settings, the loop's settings and the translator.
+
+    The shipped policy and calibrated monitor; with ``params`` (a parameter file such as
+    ``remove-nav adapt`` writes), its ``policy.model_path``, its monitor and its loop settings.
+    """
+    if params not in _PARTS:
         import torch
         from remove_nav.core.actions import load_action_set
         from remove_nav.core.language import Translator
-        from remove_nav.core.policy import EnsemblePolicy
+        from remove_nav.core.loop import LoopConfig
         from remove_nav.core.monitor import MonitorConfig
+        from remove_nav.core.policy import EnsemblePolicy
 
         torch.set_num_threads(1)
-        _PARTS.update(policy=EnsemblePolicy.load_default(),
-                      monitor=MonitorConfig(),
-                      translator=Translator(load_action_set('husky')))
-    return _PARTS
+        policy, monitor, loop = EnsemblePolicy.load_default(), MonitorConfig(), LoopConfig()
+        if params is not None:
+            from remove_nav.runners.replay import ReplaySettings
+            settings = ReplaySettings.from_params(params)
+            monitor, loop = settings.monitor, settings.loop
+            model = settings.model_path
+            policy = EnsemblePolicy.load(model) if model else policy
+        _PARTS[params] = {'policy': policy, 'monitor': monitor, 'loop': loop,
+                          'translator': Translator(load_action_set('husky'))}
+    return _PARTS[params]
 
 
 def obstacle_ahead(obstacles, pose, half_angle_deg=AHEAD_HALF_ANGLE_DEG) -> float:
@@ -156,10 +169,10 @@ def run_trial(task: Task) -> dict:
         if task.method == 'dwa':
             result = run_dwa_episode(world, seed=task.seed, give_up_s=task.give_up_s)
         else:
-            from remove_nav.core.loop import LoopConfig
-            parts = _parts()
+            parts = _parts(task.params)
             answered = task.method == 'remove'
-            config = LoopConfig(help_timeout_s=0.0 if answered else NO_FEEDBACK_TIMEOUT_S)
+            config = dataclasses.replace(
+                parts['loop'], help_timeout_s=0.0 if answered else NO_FEEDBACK_TIMEOUT_S)
             result = run_episode(world, parts['policy'], parts['monitor'],
                                  parts['translator'] if answered else None, seed=task.seed,
                                  config=config, give_up_s=task.give_up_s,
@@ -513,6 +526,10 @@ def _parser():
                    help="the scripted operator's words at an obstacle: turns and metres, or "
                         "grounded ('go around the crate on the left', 'drive through it', the "
                         "distances worked out from the robot's cost map; in-process only)")
+    p.add_argument('--params-file', metavar='YAML',
+                   help='the policy (policy.model_path), monitor and loop settings of this '
+                        'parameter file, e.g. the one remove-nav adapt writes (in-process '
+                        'only; default: the shipped policy and calibrated monitor)')
     p.add_argument('--no-figure', action='store_true', help='skip the figure')
     return p
 
@@ -526,6 +543,8 @@ def _check(args, parser):
         parser.error(f'--jobs must be at least 1, got {args.jobs}')
     if args.free_distance < 0:
         parser.error(f'--free-distance must be >= 0, got {args.free_distance}')
+    if args.ros and args.params_file:
+        parser.error('--params-file runs in-process only (with --ros, give the nodes the file)')
     if args.ros and args.phrasing != 'metric':
         parser.error("--phrasing grounded runs in-process only (the simulator node's "
                      'operator speaks in turns and metres)')
@@ -556,7 +575,7 @@ def _drive_free(args, pool) -> List[dict]:
     records, seed, batch = [], FREE_SEED, 16
     while sum(r['path_length'] for r in records) < args.free_distance:
         tasks = [Task(args.free_scenario or FREE_SCENARIO, 'remove', seed + i, args.give_up,
-                      ros=args.ros)
+                      ros=args.ros, params=args.params_file)
                  for i in range(batch)]
         seed += batch
         driven = sum(r['path_length'] for r in records)
@@ -570,7 +589,7 @@ def run(argv=None) -> dict:
     scenarios, methods = _check(args, parser)
     started = time.monotonic()
     tasks = [Task(s, m, args.seed + i, args.give_up, keep_path=True, ros=args.ros,
-                  phrasing=args.phrasing)
+                  phrasing=args.phrasing, params=args.params_file)
              for s in scenarios for m in methods for i in range(args.trials)]
     # One ROS graph at a time: two in parallel on one domain would hear each other.
     jobs = 1 if args.ros else args.jobs

@@ -38,7 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--state-topic', default='remove/state',
                         help='RE-MOVE state topic of a recorded run (default remove/state)')
     parser.add_argument('--model', metavar='PATH',
-                        help='policy file (.pt); default: the shipped Husky policy')
+                        help="policy file (.pt); default: the parameter file's policy.model_path, "
+                             'else the shipped Husky policy')
     parser.add_argument('--params-file', metavar='YAML',
                         help="node parameters to reproduce (default: the package's "
                              'config/remove_nav.yaml, with the calibrated monitor)')
@@ -92,7 +93,9 @@ def _replay(args, topics) -> int:
     from remove_nav.core.policy import EnsemblePolicy
     settings = ReplaySettings.from_params(args.params_file)
     settings = settings.with_robot(args.robot_length, args.robot_width)
-    policy = EnsemblePolicy.load(args.model) if args.model else EnsemblePolicy.load_default()
+    # --model wins; else the parameter file's policy.model_path (remove-nav adapt writes one).
+    model = args.model or settings.model_path
+    policy = EnsemblePolicy.load(model) if model else EnsemblePolicy.load_default()
     bag = pathlib.Path(args.bag)
     print(f'replaying {bag}')
     log, times = replay_bag(bag, goal=args.goal, topics=topics, policy=policy, progress=True,

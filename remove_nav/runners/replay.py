@@ -64,12 +64,14 @@ class ReplaySettings:
         this much older [s].
     :param laser_pose: ``(x, y, yaw)`` of the laser in ``base_link``; None: where the bag's
         ``tf_static`` puts it, else at base_link.
+    :param model_path: the ``policy`` node's policy file; empty: the shipped one.
     """
 
     loop: LoopConfig = LoopConfig()
     monitor: MonitorConfig = MonitorConfig()
     scan_odom_timeout_s: float = 0.5
     laser_pose: Optional[Tuple[float, float, float]] = None
+    model_path: str = ''
 
     @property
     def changepoint(self):
@@ -122,12 +124,14 @@ class ReplaySettings:
                                                f'{path}: {node}')
 
         builder = block('costmap_builder', None)
+        model = block('policy', None).get('model_path') or ''
         laser = tuple(float(builder.get(k, 0.0)) for k in ('laser_x', 'laser_y', 'laser_yaw'))
         try:
             return cls(loop=block('policy', LoopConfig),
                        monitor=block('uncertainty_monitor', MonitorConfig),
                        scan_odom_timeout_s=float(builder.get('odom_timeout_s', 0.5)),
-                       laser_pose=None if laser == (0.0, 0.0, 0.0) else laser)
+                       laser_pose=None if laser == (0.0, 0.0, 0.0) else laser,
+                       model_path=str(model))
         except (TypeError, ValueError) as exc:
             raise ConfigError(f'{path}: {exc}') from None
 
