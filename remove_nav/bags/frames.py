@@ -14,7 +14,7 @@ from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
-from remove_nav.bags.reading import read_messages, topic_counts
+from remove_nav.bags.reading import BagError, read_messages, topic_counts
 
 BASE_FRAMES = ('base_link', 'base_footprint')
 """The frames a mount is given in, in order of preference (REP-105's base frames)."""
@@ -122,3 +122,25 @@ def laser_mount(path, scan_topic: str = 'scan', base_frames: Sequence[str] = BAS
                          math.atan2(rotation[1, 0], rotation[0, 0]), frame, base,
                          upside_down=bool(rotation[2, 2] < 0.0))
     return None
+
+
+def bag_laser_pose(path, scan_topic: str = 'scan') -> Tuple[Tuple[float, float, float], str]:
+    """
+    Return the laser's ``(x, y, yaw)`` in base_link as the bag says, and a note saying so.
+
+    Without a ``tf_static`` chain from the scan's frame the laser is taken at base_link, and
+    the note says how to give its mount.
+
+    :raises BagError: for a laser mounted upside down (mirrored bearings).
+    """
+    mount = laser_mount(path, scan_topic)
+    if mount is None:
+        return (0.0, 0.0, 0.0), (
+            "laser taken at base_link: the bag has no tf_static from the scan's frame to "
+            "base_link or base_footprint (set costmap_builder's laser_x, laser_y, laser_yaw "
+            'in --params-file if it is elsewhere)')
+    if mount.upside_down:
+        raise BagError(f'{path}: the {mount.describe()} is upside down (its z axis points '
+                       'down): its bearings run clockwise, which the cost map builder cannot '
+                       'read; mirror the scans first')
+    return mount.pose, mount.describe()

@@ -80,9 +80,14 @@ class HelpRequest:
     until: Optional[float] = None
 
     @property
+    def end(self) -> float:
+        """Return the request's last tick [s]: ``until``, or ``t`` for one moment."""
+        return self.t if self.until is None else self.until
+
+    @property
     def lasted_s(self) -> float:
         """Return how long the request stood [s] (0 for one moment)."""
-        return 0.0 if self.until is None else self.until - self.t
+        return self.end - self.t
 
     def _number(self, key):
         value = self.payload.get(key)

@@ -35,7 +35,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     from tqdm import tqdm
     from remove_nav.core.changepoint import ChangepointConfig
-    from remove_nav.core.changepoint_calibration import baseline_from, calibrate
+    from remove_nav.core.changepoint_calibration import baseline_from, calibrate, MIN_THRESHOLD
     from remove_nav.core.monitor import HelpDetector
     from remove_nav.core.policy import EnsemblePolicy
     from remove_nav.core.settings import ConfigError
@@ -56,9 +56,9 @@ def main(argv=None) -> int:
     except ConfigError as exc:
         print(f'remove-nav calibrate: {exc}', file=sys.stderr)
         return 2
-    # The calibration gives the lowest safe threshold; 0.8 is kept when it is higher, so
-    # unseen data has a margin.
-    config = dataclasses.replace(config, threshold=max(threshold, 0.8))
+    # The calibration gives the lowest safe threshold; MIN_THRESHOLD is kept when it is
+    # higher, so unseen data has a margin.
+    config = dataclasses.replace(config, threshold=max(threshold, MIN_THRESHOLD))
     false = sum(sum(HelpDetector(config).update(x).help for x in e.epistemic)
                 for e in held)
     metres = sum(e.path_length for e in held)

@@ -19,6 +19,10 @@ from remove_nav.core.settings import ConfigError
 from scipy.special import gammainccinv
 
 
+MIN_THRESHOLD = 0.8
+"""The threshold kept when the calibration allows a lower one: a margin for unseen data."""
+
+
 def baseline_from(signals: Sequence, config: Optional[ChangepointConfig] = None,
                   **overrides) -> ChangepointConfig:
     """

@@ -42,3 +42,23 @@ WHEEL_SEPARATION = 0.555
 
 WHEEL_SEPARATION_MULTIPLIER = 1.875
 """Skid-steer slip (``wheel_separation_multiplier``): wheel speeds use 0.555 x 1.875 m."""
+
+
+def footprint_halves(length=None, width=None):
+    """
+    Return ``(half_length, half_width)`` [m] of a robot ``length`` x ``width`` [m].
+
+    None keeps that dimension the A200's: a bag of another robot is read with its own size.
+
+    :raises ValueError: for a size that is not 0.05 to 10 m.
+    """
+    halves = []
+    for what, value, default in (('length', length, HALF_LENGTH), ('width', width, HALF_WIDTH)):
+        if value is None:
+            halves.append(default)
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                not 0.05 <= value <= 10.0:
+            raise ValueError(f"the robot's {what} must be 0.05 to 10 m, got {value!r}")
+        halves.append(value / 2.0)
+    return tuple(halves)

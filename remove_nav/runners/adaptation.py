@@ -17,14 +17,15 @@ import pathlib
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
-from remove_nav.bags.frames import laser_mount
+from remove_nav.bags.frames import bag_laser_pose
 from remove_nav.bags.reading import (BagError, commanded_scans, latest_before, odometry_pose,
                                      read_streams, scan_arrays, twist_of)
 from remove_nav.core import husky
 from remove_nav.core.changepoint import ChangepointConfig
-from remove_nav.core.changepoint_calibration import baseline_from, calibrate
+from remove_nav.core.changepoint_calibration import baseline_from, calibrate, MIN_THRESHOLD
 from remove_nav.core.costmap import CostmapBuilder, CostmapConfig, ScanError
 from remove_nav.core.demonstrations import snap_to_action
+from remove_nav.core.loop import CONTROL_HZ
 from remove_nav.core.monitor import CALIBRATED, HelpDetector
 from remove_nav.core.paths import config_dir, write_json
 from remove_nav.core.settings import ConfigError
@@ -32,9 +33,6 @@ import yaml
 
 CONFIDENCE = 0.9
 """Level of the upper bound on the false-request rate, as ``calibrate`` uses it."""
-
-MIN_THRESHOLD = 0.8
-"""The threshold kept when the calibration allows a lower one (a margin for unseen data)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,7 +67,7 @@ class AdaptSettings:
     epochs: Optional[int] = None
     episode_s: float = 20.0
     max_command_delay_s: float = 0.5
-    control_hz: float = 20.0
+    control_hz: float = CONTROL_HZ
 
     def __post_init__(self):
         if not 0.0 < self.held_out < 1.0:
@@ -79,21 +77,20 @@ class AdaptSettings:
         if not self.horizons or min(self.horizons) <= 0.0 or self.calibration_horizon <= 0.0:
             raise ConfigError(f'horizons must be positive, got {self.horizons!r} and '
                               f'{self.calibration_horizon!r}')
-        for name in ('robot_length', 'robot_width'):
-            value = getattr(self, name)
-            if value is not None and not 0.05 <= value <= 10.0:
-                raise ConfigError(f"the robot's {name.split('_')[1]} must be 0.05 to 10 m, got "
-                                  f'{value!r}')
+        try:
+            husky.footprint_halves(self.robot_length, self.robot_width)
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
 
     @property
     def body_half_length(self) -> float:
         """Return base_link to the front bumper [m]."""
-        return husky.HALF_LENGTH if self.robot_length is None else self.robot_length / 2.0
+        return husky.footprint_halves(self.robot_length, self.robot_width)[0]
 
     @property
     def body_half_width(self) -> float:
         """Return base_link to either side [m]."""
-        return husky.HALF_WIDTH if self.robot_width is None else self.robot_width / 2.0
+        return husky.footprint_halves(self.robot_length, self.robot_width)[1]
 
 
 @dataclasses.dataclass
@@ -150,15 +147,7 @@ def read_bag(path, settings: AdaptSettings, action_set, costmap: CostmapConfig) 
     skipped = {}
     streams = read_streams(path, {'scan': settings.scan_topic, 'odom': settings.odom_topic,
                                   'cmd': settings.cmd_topic}, ('scan', 'odom', 'cmd'), skipped)
-    mount = laser_mount(path, settings.scan_topic)
-    if mount is None:
-        pose, note = (0.0, 0.0, 0.0), ('no tf_static links the scan frame to base_link: the '
-                                       'laser is taken to be at base_link')
-    elif mount.upside_down:
-        raise BagError(f'bag {path}: the laser is mounted upside down ({mount.describe()}); '
-                       'the cost map builder cannot take mirrored scans')
-    else:
-        pose, note = mount.pose, mount.describe()
+    pose, note = bag_laser_pose(path, settings.scan_topic)
     odoms = streams['odom']
     odom_t = np.array([s for s, _ in odoms], dtype=np.int64)
     poses = np.array([odometry_pose(m) for _, m in odoms], dtype=np.float64)

@@ -35,11 +35,12 @@ import sys
 from typing import Callable, Dict, List, Optional, Tuple, Union
 
 import numpy as np
-from remove_nav.bags.frames import laser_mount
-from remove_nav.bags.reading import (BagError, latest_before, missing_topic_error, REPLAY_TOPICS,
+from remove_nav.bags.frames import bag_laser_pose
+from remove_nav.bags.reading import (latest_before, missing_topic_error, REPLAY_TOPICS,
                                      undecodable_topics)
 from remove_nav.bags.runlog import (CostmapSnapshot, fill_poses, finish_path, HelpRequest,
                                     LOG_TOPICS, read_recording, Recording, RunLog)
+from remove_nav.core import husky
 from remove_nav.core.costmap import (costmap_to_occupancy_values, CostmapBuilder, map_origin,
                                      ScanError)
 from remove_nav.core.executor import StepError
@@ -86,13 +87,15 @@ class ReplaySettings:
         The emergency stop and the blind zone are the chassis', so a bag of a small robot read
         with the Husky's 0.99 x 0.67 m stops for walls the robot passed.
         """
+        try:
+            half_length, half_width = husky.footprint_halves(length, width)
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
         changes = {}
-        for name, value in (('body_half_length', length), ('body_half_width', width)):
-            if value is not None:
-                if not (isinstance(value, (int, float)) and 0.05 <= value <= 10.0):
-                    what = name.split('_')[-1]
-                    raise ConfigError(f"the robot's {what} must be 0.05 to 10 m, got {value!r}")
-                changes[name] = value / 2.0
+        if length is not None:
+            changes['body_half_length'] = half_length
+        if width is not None:
+            changes['body_half_width'] = half_width
         return dataclasses.replace(self, loop=dataclasses.replace(self.loop, **changes)) \
             if changes else self
 
@@ -210,16 +213,8 @@ def _with_mount(path, scan_topic, settings):
         x, y, yaw = settings.laser_pose
         return settings, (f'laser at x {x:+.3f} m, y {y:+.3f} m, yaw {math.degrees(yaw):+.1f} '
                           'deg in base_link (from the parameter file)')
-    mount = laser_mount(path, scan_topic)
-    if mount is None:
-        return settings, ("laser taken at base_link: the bag has no tf_static from the scan's "
-                          "frame to base_link or base_footprint (set costmap_builder's "
-                          'laser_x, laser_y, laser_yaw in --params-file if it is elsewhere)')
-    if mount.upside_down:
-        raise BagError(f'{path}: the {mount.describe()} is upside down (its z axis points '
-                       'down): its bearings run clockwise, which the cost map builder cannot '
-                       'read; mirror the scans first')
-    return dataclasses.replace(settings, laser_pose=mount.pose), mount.describe()
+    pose, note = bag_laser_pose(path, scan_topic)
+    return dataclasses.replace(settings, laser_pose=pose), note
 
 
 class _Replay:
@@ -370,7 +365,7 @@ class _Replay:
         if last is not None and request.get('origin') == ORIGIN_POLICY and \
                 last.payload.get('origin') == ORIGIN_POLICY and \
                 last.payload.get('reason') == request.get('reason') and \
-                tick - (last.until if last.until is not None else last.t) <= 1.5 * period:
+                tick - last.end <= 1.5 * period:
             last.until = tick
             return
         cfg = self.costmap
