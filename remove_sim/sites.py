@@ -62,6 +62,11 @@ NEW_APART = (1.0, 0.8)
 on its own."""
 PLAN_RADIUS = husky.HALF_WIDTH + 0.1
 """Default clearance [m] of the robot's centre on planned paths and reachable goals."""
+EXPERT_CLEARANCE = 0.5
+"""How far the path of an expert that knows the map keeps the robot's centre from anything
+solid [m]. The chassis' corners sweep beyond its half-width when it turns in place: 0.43 m
+(Nav2's inscribed radius and a margin) let 2 of 4 recorded layouts end against a wall in 10
+minutes."""
 GRID_RESOLUTION = 0.1
 
 _SALT = 2026

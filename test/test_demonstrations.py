@@ -6,9 +6,11 @@ import pytest
 from remove_nav.bags.reading import BagError, demonstrations_from_bag
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.costmap import CostmapConfig
-from remove_nav.core.demonstrations import DemonstrationError, Demonstrations, snap_to_action
+from remove_nav.core.demonstrations import (concatenate, DemonstrationError, Demonstrations,
+                                            DRIVING_ACTIONS, snap_to_action)
+from remove_nav.core.policy import EnsemblePolicy
 from remove_sim import load_scenario
-from remove_sim.demonstrations import collect
+from remove_sim.demonstrations import collect, Pushes
 
 HUSKY = load_action_set('husky')
 
@@ -69,10 +71,56 @@ def test_bad_demonstration_files_are_named(tmp_path):
     junk.write_bytes(b'not a zip file')
     with pytest.raises(DemonstrationError, match='junk.npz: cannot read'):
         Demonstrations.load(junk)
+    good = tmp_path / 'good.npz'
+    np.savez_compressed(good, actions=np.zeros(1000))
+    cut = tmp_path / 'cut.npz'
+    cut.write_bytes(good.read_bytes()[:200])
+    with pytest.raises(DemonstrationError, match='cut.npz: cannot read'):
+        Demonstrations.load(cut)
     partial = tmp_path / 'partial.npz'
     np.savez(partial, actions=np.zeros(3))
     with pytest.raises(DemonstrationError, match=r"missing \['costmaps'"):
         Demonstrations.load(partial)
+
+
+def test_the_expert_drives_indoor_sites_without_touching_them():
+    # Indoor layouts: walls and furniture are in the cost maps, and the expert, not pushed,
+    # reaches every goal without a collision (the straight way is clear by construction).
+    demos = collect(load_scenario('office'), HUSKY, episodes=3, seed=20000,
+                    pushes=Pushes(chance=0.0))
+    assert demos.episodes_succeeded == 3
+    assert float(demos.costmaps.max()) >= CostmapConfig().obstacle_weight
+
+
+def test_pushes_and_a_learner_change_what_is_driven_not_who_labels_it():
+    # Pushed, the robot visits states off the straight way; with a learner driving (DAgger),
+    # the states are the policy's own. The labels stay the expert's driving actions.
+    office = load_scenario('office')
+    plain = collect(office, HUSKY, episodes=1, seed=20001, pushes=Pushes(chance=0.0))
+    pushed = collect(office, HUSKY, episodes=1, seed=20001)
+    learner = EnsemblePolicy.load_default()
+    led = collect(office, HUSKY, episodes=1, seed=20001, learner=learner)
+    for demos in (pushed, led):
+        n = min(len(plain), len(demos))
+        assert not np.allclose(plain.poses[:n], demos.poses[:n], atol=0.05)
+        assert set(np.array(HUSKY.names)[demos.actions]) <= set(DRIVING_ACTIONS)
+    assert pushed.config['pushes']['chance'] > 0 and led.config['learner']
+    assert plain.config['learner'] is None
+
+
+def test_demonstrations_of_open_ground_and_sites_train_together(sim_demos, tmp_path):
+    office = collect(load_scenario('office'), HUSKY, episodes=2, seed=20000)
+    both = concatenate([sim_demos, office], ['open.npz', 'office.npz'])
+    assert len(both) == len(sim_demos) + len(office) and both.episodes == 5
+    assert np.array_equal(both.actions[len(sim_demos):], office.actions)
+    sources = [p['source'] for p in both.config['sources']]
+    assert sources == ['simulation:train', 'simulation:office']
+    both.save(tmp_path / 'both.npz')
+    assert Demonstrations.load(tmp_path / 'both.npz').episodes == 5
+    other = dict(office.config, costmap=dict(office.config['costmap'], resolution=0.1))
+    with pytest.raises(DemonstrationError, match='office.npz: its costmap differs'):
+        concatenate([sim_demos, Demonstrations(**{**office.__dict__, 'config': other})],
+                    ['open.npz', 'office.npz'])
 
 
 @pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])

@@ -36,6 +36,14 @@ def test_an_unknown_scenario(tmp_path):
                            str(tmp_path / 'run')), 'nonexistent', 'scenario2')
     _one_line(*_remove_nav('demo', '--robots', '2', '--scenario', 'nonexistent', '--no-llm',
                            '--out', str(tmp_path / 'fleet')), 'nonexistent')
+    _one_line(*_remove_nav('calibrate', '--scenarios', 'train', 'nonexistent'), 'nonexistent')
+
+
+def test_demonstrations_cut_short_or_recorded_differently(tmp_path):
+    cut = tmp_path / 'cut.npz'
+    cut.write_bytes(b'PK\x03\x04' + bytes(100))
+    _one_line(*_remove_nav('train', '--demos', str(cut), '--out', str(tmp_path / 'p.pt')),
+              'cut.npz', 'cannot read')
 
 
 def test_a_scenario_with_a_missing_field(tmp_path):

@@ -2,7 +2,9 @@
 ``remove-nav calibrate``: the uncertainty monitor's settings for a policy.
 
 They come from held-out obstacle-free driving: the policy drives seeded obstacle-free episodes
-(random goals up to 20 m). Half of the runs set the detector's baseline (the obstacle-free level
+(random goals up to 20 m in ``train``'s open ground by default; ``--scenarios`` takes turns
+among several, such as ``train office``, so open ground and indoor sites are both in each
+half). Half of the runs set the detector's baseline (the obstacle-free level
 and noise of the epistemic stream) and its threshold (the lowest at which the false-request
 rate's upper confidence bound meets the target); the other half count the false requests the
 calibrated detector would have made.
@@ -25,6 +27,9 @@ def main(argv=None) -> int:
     parser.add_argument('--model', help='policy file (default: the shipped one)')
     parser.add_argument('--episodes', type=int, default=90, help='episodes (default 90)')
     parser.add_argument('--seed', type=int, default=5000, help='first seed (default 5000)')
+    parser.add_argument('--scenarios', nargs='+', default=['train'], metavar='NAME',
+                        help='obstacle-free scenarios to drive, in turn: episode i is in the '
+                             '(i mod n)-th with seed SEED + i (default: train)')
     parser.add_argument('--target-rate', type=float, default=2e-4,
                         help='false requests per control step allowed (upper 90 %% bound; '
                              'default 2e-4: one per 250 s at 20 Hz)')
@@ -42,11 +47,17 @@ def main(argv=None) -> int:
     from remove_sim import HuskyWorld, load_scenario
     from remove_nav.runners.episode import drive_policy
     policy = EnsemblePolicy.load(args.model) if args.model else EnsemblePolicy.load_default()
-    spec = load_scenario('train')
+    try:
+        specs = [load_scenario(name) for name in args.scenarios]
+    except ConfigError as exc:
+        print(f'remove-nav calibrate: {exc}', file=sys.stderr)
+        return 2
     episodes = []
-    for seed in tqdm(range(args.seed, args.seed + args.episodes), desc='driving', unit='ep'):
-        with HuskyWorld(spec, seed=seed) as world:
+    for i in tqdm(range(args.episodes), desc='driving', unit='ep'):
+        with HuskyWorld(specs[i % len(specs)], seed=args.seed + i) as world:
             episodes.append(drive_policy(world, policy))
+    # Fit on the first half, count on the second: with several scenarios each half holds
+    # every one (in turn), and with an even count per turn the same share of each.
     half = len(episodes) // 2
     fit, held = episodes[:half], episodes[half:]
     try:

@@ -2,7 +2,9 @@
 ``remove-nav collect``: expert demonstrations for behaviour cloning.
 
 From the simulator (default): the scripted expert drives obstacle-free training worlds to
-random goals up to 20 m away, its commands snapped to the discrete action set. From a rosbag2
+random goals up to 20 m away, its commands snapped to the discrete action set; in indoor sites
+(``--scenario office``) along each layout's straight way, pushed off it now and then; with
+``--learner`` a trained policy drives and the expert labels (DAgger). From a rosbag2
 (``--bag``): a person drove; scans, odometry, the goal and the recorded velocity commands
 become the same records, the velocities snapped to the action set.
 """
@@ -25,12 +27,18 @@ def main(argv=None) -> int:
         epilog='Example: remove-nav collect --episodes 120 --seed 0 --out data/demos.npz')
     parser.add_argument('--out', required=True, metavar='PATH', help='the .npz to write')
     parser.add_argument('--scenario', default='train',
-                        help='training world (default: train, obstacle-free, random goals)')
+                        help='training world (default: train, obstacle-free, random goals); '
+                             'office: indoor layouts, the expert along each straight way and '
+                             'pushed off it now and then')
     parser.add_argument('--episodes', type=int, default=120, help='episodes (default 120)')
     parser.add_argument('--seed', type=int, default=0, help='seed (default 0)')
     parser.add_argument('--control-hz', type=float, default=CONTROL_HZ,
                         help='decision rate of the expert [Hz] (default 20)')
     parser.add_argument('--actions', default='husky', help='action set name or YAML path')
+    parser.add_argument('--learner', metavar='PT',
+                        help='a trained policy drives and the expert only labels the states it '
+                             'meets (DAgger: where a cloned policy strays, what the expert would '
+                             'do there); train again on these with the first demonstrations')
     parser.add_argument('--bag', metavar='PATH',
                         help='read a rosbag2 (.db3 or .mcap, file or folder) of a person '
                              'driving instead of simulating')
@@ -67,8 +75,16 @@ def main(argv=None) -> int:
                 bar.update(1)
                 bar.set_postfix(success=f'{tally["ok"]}/{episode + 1}', steps=tally['steps'])
 
+            learner = None
+            if args.learner:
+                from remove_nav.core.policy import EnsemblePolicy, PolicyFileError
+                try:
+                    learner = EnsemblePolicy.load(args.learner)
+                except PolicyFileError as exc:
+                    print(f'remove-nav collect: {exc}', file=sys.stderr)
+                    return 2
             demos = collect(scenario, action_set, args.episodes, seed=args.seed,
-                            control_hz=args.control_hz, progress=progress)
+                            control_hz=args.control_hz, progress=progress, learner=learner)
             bar.close()
     except ConfigError as exc:
         print(f'remove-nav collect: {exc}', file=sys.stderr)

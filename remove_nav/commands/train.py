@@ -13,7 +13,7 @@ import numpy as np
 
 from remove_nav.core.actions import ActionSet
 from remove_nav.core.costmap import CostmapConfig
-from remove_nav.core.demonstrations import DemonstrationError, Demonstrations
+from remove_nav.core.demonstrations import concatenate, DemonstrationError, Demonstrations
 from remove_nav.core.paths import write_json
 from remove_nav.core.settings import ConfigError
 
@@ -71,7 +71,9 @@ def main(argv=None) -> int:
         epilog='Reproduce the shipped model: remove-nav collect --episodes 120 --seed 0 '
                '--out data/demos.npz && remove-nav train --demos data/demos.npz '
                '--out remove_nav/models/husky_policy.pt')
-    parser.add_argument('--demos', required=True, metavar='NPZ', help='demonstrations file')
+    parser.add_argument('--demos', required=True, nargs='+', metavar='NPZ',
+                        help='demonstrations files (remove-nav collect), trained on together; '
+                             'they must share the action set and cost map')
     parser.add_argument('--out', required=True, metavar='PT', help='policy file to write')
     parser.add_argument('--members', type=int, default=defaults.members,
                         help=f'ensemble size K (default {defaults.members})')
@@ -89,9 +91,10 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     try:
-        demos = Demonstrations.load(args.demos)
-        action_set = ActionSet.from_mapping(demos.config['action_set'], args.demos)
-        costmap = CostmapConfig.from_mapping(demos.config['costmap'], f'{args.demos}: costmap')
+        demos = concatenate([Demonstrations.load(path) for path in args.demos], args.demos)
+        name = ' + '.join(args.demos)
+        action_set = ActionSet.from_mapping(demos.config['action_set'], name)
+        costmap = CostmapConfig.from_mapping(demos.config['costmap'], f'{name}: costmap')
         config = PolicyConfig(members=args.members, components=args.components,
                               epochs=args.epochs, seed=args.seed)
     except (DemonstrationError, ConfigError, KeyError) as exc:
@@ -103,15 +106,19 @@ def main(argv=None) -> int:
     # reductions depends on the thread count), and small matrices gain nothing from more.
     torch.set_num_threads(1)
     torch.manual_seed(args.seed)
-    print(f'{args.demos}: {len(demos)} steps in {demos.episodes} episodes '
-          f'({demos.config.get("source", "?")}); training {config.members} members, '
-          f'k = {config.components}')
+    for part in demos.config['sources']:
+        print(f'{part["name"]}: {part["steps"]} steps in {part["episodes"]} episodes '
+              f'({part["source"] or "?"})')
+    print(f'training {config.members} members on {len(demos)} steps, k = {config.components}')
     manifest = {
-        'dataset': {'path': str(args.demos), 'steps': len(demos), 'episodes': demos.episodes,
-                    'source': demos.config.get('source'), 'seed': demos.config.get('seed')},
+        'dataset': {'path': name, 'steps': len(demos), 'episodes': demos.episodes,
+                    'source': ' + '.join(str(p['source']) for p in demos.config['sources']),
+                    'seed': demos.config.get('seed')},
         'costmap': costmap.to_mapping(),
         'command': 'remove-nav train ' + ' '.join(shlex.quote(a) for a in (argv or sys.argv[1:])),
     }
+    if len(args.demos) > 1:
+        manifest['dataset']['parts'] = demos.config['sources']
     policy, report = train_policy(
         demos.costmaps.astype(np.float32), demos.goal_distances, demos.actions, action_set,
         config, episode_ids=demos.episode_ids, progress=True, manifest=manifest)

@@ -24,6 +24,8 @@ File format (``.npz``, DESIGN.md section 4)::
 import dataclasses
 import json
 import pathlib
+from typing import Sequence
+import zipfile
 
 import numpy as np
 
@@ -88,7 +90,8 @@ class Demonstrations:
                 arrays = {k: data[k] for k in KEYS}
         except DemonstrationError:
             raise
-        except (OSError, ValueError, EOFError) as exc:
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+            # A file cut short (still being written, a copy stopped) is a broken zip.
             raise DemonstrationError(f'{path}: cannot read demonstrations: {exc}') from None
         n = len(arrays['actions'])
         bad = [k for k in KEYS[:7] if len(arrays[k]) != n]
@@ -100,6 +103,45 @@ class Demonstrations:
                    episode_ids=arrays['episode_ids'], times=arrays['times'],
                    action_names=tuple(str(a) for a in arrays['action_names']), config=config,
                    episodes_succeeded=int(config.get('episodes_succeeded', 0)))
+
+
+def concatenate(parts: Sequence[Demonstrations], names: Sequence[str]) -> Demonstrations:
+    """
+    Join demonstrations recorded with the same action set and cost map, episodes kept apart.
+
+    The result's config is the first part's with ``sources``: each part's name, source, seed
+    and size.
+
+    :param names: what to call each part in errors and in ``sources`` (its file name).
+    :raises DemonstrationError: when the parts' action sets or cost maps differ.
+    """
+    first = parts[0]
+    for part, name in zip(parts[1:], names[1:]):
+        for key in ('action_set', 'costmap'):
+            if part.config.get(key) != first.config.get(key):
+                raise DemonstrationError(
+                    f'{name}: its {key} differs from that of {names[0]}; demonstrations to '
+                    f'train on together must be recorded with the same {key}')
+        if part.action_names != first.action_names:
+            raise DemonstrationError(f'{name}: actions {part.action_names} differ from '
+                                     f'{first.action_names} of {names[0]}')
+    sources = [{'name': str(name), 'source': part.config.get('source'),
+                'seed': part.config.get('seed'), 'steps': len(part),
+                'episodes': part.episodes} for part, name in zip(parts, names)]
+    ids, offset = [], 0
+    for part in parts:
+        ids.append(part.episode_ids.astype(np.int64) + offset)
+        offset = int(ids[-1].max()) + 1 if len(part) else offset
+
+    def joined(key):
+        return np.concatenate([getattr(part, key) for part in parts])
+
+    return Demonstrations(
+        costmaps=joined('costmaps'), goal_distances=joined('goal_distances'),
+        poses=joined('poses'), goals=joined('goals'), actions=joined('actions'),
+        episode_ids=np.concatenate(ids), times=joined('times'),
+        action_names=first.action_names, config=dict(first.config, sources=sources),
+        episodes_succeeded=sum(part.episodes_succeeded for part in parts))
 
 
 # The expert drives until the goal: it never stops or reverses on the way (stopping at the goal

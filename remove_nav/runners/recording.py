@@ -15,11 +15,10 @@ from typing import Callable, Optional, Tuple
 from remove_nav.bags.writer import (BagWriter, odom_msg, scan_msg, tf_static_msg, twist,
                                     twist_stamped)
 from remove_nav.core.loop import CONTROL_HZ
+from remove_sim.sites import EXPERT_CLEARANCE
 
 WALL_CLOCK_S = 1.7e9
 """Where the recording's clock starts [s since the epoch]: a robot's bag is wall-clock."""
-PATH_CLEARANCE = 0.5
-"""How far the expert's path keeps the robot's centre from anything solid [m]."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -130,10 +129,7 @@ def _next_path(layout, pose, seed, count):
                                        min_distance=2.0, max_distance=12.0)[0]
         except ValueError:
             return None
-        # The chassis' corners sweep beyond its half-width when it turns in place: the path
-        # keeps its centre 0.5 m from anything solid (0.43 m, Nav2's inscribed radius plus
-        # a margin, let 2 of 4 layouts end against a wall in 10 minutes).
-        path = layout.plan(pose[:2], goal, radius=PATH_CLEARANCE, new=False)
+        path = layout.plan(pose[:2], goal, radius=EXPERT_CLEARANCE, new=False)
         if path is not None and len(path) > 1:
             seeker = GoalSeeker(max_v=0.7, slow_radius=1.0, heading_gain=1.8)
             return PathFollower(path, seeker, lookahead=0.6)
