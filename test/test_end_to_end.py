@@ -66,7 +66,7 @@ def graph(tmp_path, scenario='tree', operator=True, seed=0, namespace='', monito
 # (it raises RecursionError), too long, and of the protocol's schemas with the wrong types.
 OVERSIZED = ['[' * 10000 + ']' * 10000, '{"a":' * 5000 + '1' + '}' * 5000,
              '{"schema": "' + 'x' * 20000 + '"}']
-MISTYPED = ['{"schema": "remove/help_request/v1", "pose": {"x": "a", "y": []}, '
+MISTYPED = ['{"schema": "remove/help_request/v2", "pose": {"x": "a", "y": []}, '
             '"message": {"a": 1}, "stamp": "now", "reason": 5}',
             '{"schema": "remove/action_sequence/v1", "command": ["execute"], "steps": {"a": 1}}',
             '{"schema": "remove/action_sequence/v1", "steps": [1, "a", null, {"action": {}}], '
@@ -181,7 +181,7 @@ def test_help_request_instruction_steps_goal(tmp_path):
             # The operator's last steps may carry it into the goal; then the policy says so.
             assert spin_until(executor, lambda: watcher.mode == 'GOAL_REACHED', timeout_s=60)
             heard = [h for h in watcher.helps if not h.get('republished')]
-            assert all(h.get('schema') == 'remove/help_request/v1' for h in heard)
+            assert all(h.get('schema') == 'remove/help_request/v2' for h in heard)
             assert all(q.get('command') == 'execute' for q in watcher.sequences)
             assert all(alive(procs).values()), alive(procs)
             for proc in people.values():

@@ -1,7 +1,11 @@
 """The RE-MOVE loop in-process: shipped policy, calibrated monitor, scripted operator, parser."""
 
+import math
+
+import numpy as np
 import pytest
 
+from remove_nav.core import husky
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.executor import told_distance
 from remove_nav.core.language import Translator
@@ -86,3 +90,43 @@ def test_a_misjudged_answer_does_not_drive_it_into_the_tree(parts, monkeypatch):
                              give_up_s=10.0)
     assert not result.collided
     assert [h.reason for h in result.helps][:2] == ['uncertainty rose', 'emergency stop']
+
+
+def _in_view(world, pose, half_side=2.03125):
+    """Each obstacle's outline in view ahead, in base_link: ``(bumper distance, left, right)``."""
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    seen = []
+    for ob in world.scenario.obstacles:
+        outline = ob.footprint()
+        corners = np.concatenate([outline, outline[:1]])
+        pts = np.concatenate([np.linspace(a, b, max(2, int(np.hypot(*(b - a)) / 0.02) + 1))
+                              for a, b in zip(corners[:-1], corners[1:])])
+        bx = c * (pts[:, 0] - x) + s * (pts[:, 1] - y)
+        by = -s * (pts[:, 0] - x) + c * (pts[:, 1] - y)
+        keep = (bx > 0) & (bx < half_side) & (np.abs(by) < half_side)
+        if keep.any():
+            seen.append((bx[keep].min() - husky.HALF_LENGTH, by[keep].max(), by[keep].min()))
+    return seen
+
+
+def test_the_request_says_what_the_robot_sees_from_its_own_cost_map(parts):
+    policy, monitor, _ = parts
+    with HuskyWorld(load_scenario('tree'), seed=0) as world:
+        result = run_episode(world, policy, monitor, translator=None, seed=0)
+        help_, = result.helps
+        truth = _in_view(world, help_.pose)
+    request = help_.request
+    assert request['schema'] == 'remove/help_request/v2'
+    assert request['reason'] == 'uncertainty rose' and 'fold' in request['message']
+    view = request['view']
+    assert request['description'] == help_.description
+    assert help_.description.startswith(f'Something {view["obstacles"][0]["distance"]:.1f} m '
+                                        'ahead'), help_.description
+    # The tree, where the world has it (the view's edges are the cost map's, not the world's).
+    (distance, left, right), = truth
+    tree, = view['obstacles']
+    assert tree['distance'] == pytest.approx(distance, abs=0.15)
+    assert tree['left'] == pytest.approx(left, abs=0.15)
+    assert tree['right'] == pytest.approx(right, abs=0.15)
+    assert view['ends']['ahead'] == pytest.approx(2.03125 - husky.HALF_LENGTH, abs=0.01)

@@ -202,7 +202,7 @@ def test_waiting_it_falls_silent_on_cmd_vel_so_a_joystick_can_drive(tmp_path):
                                   base.cmds[-1].twist.linear.x > 0.3, timeout_s=60,
                                   every=base.tick)
                 asks.publish(String(data=json.dumps({
-                    'schema': 'remove/help_request/v1', 'stamp': 0.0, 'origin': 'monitor',
+                    'schema': 'remove/help_request/v2', 'stamp': 0.0, 'origin': 'monitor',
                     'reason': 'uncertainty rose', 'message': 'test'})))
                 assert spin_until(executor, lambda: base.cmds[-1].twist.linear.x == 0.0,
                                   timeout_s=5, every=base.tick)

@@ -258,7 +258,7 @@ def test_the_request_carries_the_schema_the_rise_and_the_pose():
         x = (0.008 if k < 100 else 1.0) * float(np.exp(rng.normal(0, 0.1)))
         update = monitor.update(x, 0.05 * k, (1.0, 2.0, 0.5))
         request = request or (update.request if update else None)
-    assert request['schema'] == 'remove/help_request/v1'
+    assert request['schema'] == 'remove/help_request/v2'
     assert request['reason'] == UNCERTAINTY_ROSE and request['origin'] == 'monitor'
     assert request['pose'] == {'x': 1.0, 'y': 2.0, 'yaw': 0.5}
     assert request['mean_after'] > 50 * request['mean_before']

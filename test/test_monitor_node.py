@@ -71,7 +71,7 @@ def test_a_jump_raises_one_help_request_with_the_schema(graph):
     feed(executor, policy, np.full(10, 1.3))            # a novel obstacle comes into view
     assert spin_until(executor, lambda: policy.requests, timeout_s=3.0)
     request = policy.requests[0]
-    assert request['schema'] == 'remove/help_request/v1'
+    assert request['schema'] == 'remove/help_request/v2'
     assert request['epistemic'] == pytest.approx(1.3)
     assert request['changepoint_probability'] >= 0.8
     assert request['mean_after'] > 10 * request['mean_before']

@@ -35,7 +35,7 @@ def test_typed_instructions_reach_the_robot_and_help_requests_reach_the_operator
             with executor_with(context, robot) as executor:
                 # Discovery between processes takes a moment: publish until the console shows it.
                 deadline = time.monotonic() + 20.0
-                request = {'schema': 'remove/help_request/v1', 'message': 'Help me past this'}
+                request = {'schema': 'remove/help_request/v2', 'message': 'Help me past this'}
                 while time.monotonic() < deadline and (
                         help_pub.get_subscription_count() == 0
                         or robot.count_publishers('remove/instruction') == 0):

@@ -127,7 +127,7 @@ def test_help_request_stops_within_one_control_period_then_steps_then_moves_on(l
     assert spin_until(executor, lambda: robot.cmds and robot.cmds[-1].twist.linear.x > 0.3,
                       every=robot.tick)
     robot.help_pub.publish(conversions.json_msg({
-        'schema': 'remove/help_request/v1', 'reason': 'uncertainty rose', 'epistemic': 0.8}))
+        'schema': 'remove/help_request/v2', 'reason': 'uncertainty rose', 'epistemic': 0.8}))
     sent = time.monotonic()
     n = len(robot.cmds)
     assert spin_until(executor, lambda: len(robot.cmds) > n and
@@ -225,7 +225,7 @@ def test_rviz_gets_the_footprint_goal_path_and_help_requests(loop):
     robot.goal_pub.publish(conversions.pose_stamped_msg(10.0, 0.0, 0.0, robot.now()))
     assert spin_until(executor, lambda: robot.pose[0] > 0.3, timeout_s=20, every=robot.tick)
     robot.help_pub.publish(String(data=json.dumps({
-        'schema': 'remove/help_request/v1', 'stamp': robot.now(), 'origin': 'monitor',
+        'schema': 'remove/help_request/v2', 'stamp': robot.now(), 'origin': 'monitor',
         'reason': 'uncertainty rose', 'pose': {'x': 0.4, 'y': 0.0, 'yaw': 0.0}})))
     assert spin_until(executor, lambda: any(m.ns == 'help' for a in shown for m in a.markers),
                       timeout_s=10, every=robot.tick)
@@ -296,11 +296,11 @@ def test_the_tick_of_a_scan_s_instant_acts_on_that_scan_s_map(small_policy):
 
 
 @pytest.mark.parametrize('text', [
-    '{"schema": "remove/help_request/v1", "reason": "x", "pose": {"x": "a", "y": []}}',
-    '{"schema": "remove/help_request/v1", "reason": "x", "pose": 1}',
-    '{"schema": "remove/help_request/v1", "reason": 5}',
-    '{"schema": "remove/help_request/v1", "reason": "x", "stamp": NaN}',
-    '{"schema": "remove/help_request/v1", "reason": "x", "epistemic": Infinity}'])
+    '{"schema": "remove/help_request/v2", "reason": "x", "pose": {"x": "a", "y": []}}',
+    '{"schema": "remove/help_request/v2", "reason": "x", "pose": 1}',
+    '{"schema": "remove/help_request/v2", "reason": 5}',
+    '{"schema": "remove/help_request/v2", "reason": "x", "stamp": NaN}',
+    '{"schema": "remove/help_request/v2", "reason": "x", "epistemic": Infinity}'])
 def test_a_mistyped_help_request_while_driving_is_ignored_and_the_robot_drives_on(loop, text):
     from visualization_msgs.msg import MarkerArray
     node, robot, executor = loop

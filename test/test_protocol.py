@@ -20,7 +20,7 @@ from remove_nav.core import protocol
     ('\u0000' * 10, 'not JSON'),
     ('[1, 2]', 'expected a JSON object, got list'),
     ('null', 'expected a JSON object, got NoneType'),
-    ('{"schema": "remove/state/v1"}', "expected schema 'remove/help_request/v1'"),
+    ('{"schema": "remove/state/v1"}', "expected schema 'remove/help_request/v2'"),
 ])
 def test_what_cannot_be_used_is_refused_with_a_reason(text, why):
     with pytest.raises(ValueError, match=why):

@@ -18,6 +18,10 @@ INSTRUCTION = 'go around the tree on the left: turn left 45 degrees, then forwar
 STEPS = [{'action': 'turn_left', 'amount': 45.0}, {'action': 'forward', 'amount': 3.0},
          {'action': 'turn_right', 'amount': None}]
 HELP_AT = 3.5
+SAW = 'Something 1.4 m ahead, from 0.3 m right to 0.5 m left.'
+SAW_VIEW = {'frame': 'base_link', 'obstacles': [
+    {'distance': 1.4, 'left': 0.5, 'right': -0.3, 'out_of_view': []}], 'gaps': [],
+    'ends': {'ahead': 1.53, 'left': 2.03, 'right': 2.03}, 'min_gap': 0.88, 'blocked': None}
 
 
 def _path(t):
@@ -144,13 +148,14 @@ def write_live_bag(path, storage='sqlite3', seconds=17.0, wall_offset_s=1.7e9, s
                     'collided': False, 'collided_with': '', 'timed_out': False,
                     'goal_reached': now == GOAL_REACHED}), t, 0.006)
             if abs(t - HELP_AT) < 1e-6:
-                request = {'schema': 'remove/help_request/v1', 'stamp': t,
+                request = {'schema': 'remove/help_request/v2', 'stamp': t,
                            'reason': 'uncertainty rose', 'epistemic': 0.9,
                            'changepoint_probability': 0.95, 'mean_before': 0.004,
                            'mean_after': 0.9, 'ratio': 225.0,
                            'pose': {'x': x, 'y': y, 'yaw': yaw},
                            'message': 'I am not sure how to go on: my uncertainty jumped '
-                                      '225-fold, so I stopped. What should I do?'}
+                                      '225-fold, so I stopped. What should I do?',
+                           'description': SAW, 'view': SAW_VIEW}
                 write('remove/help_request', _string(request), t, 0.004)
             if abs(t - 8.5) < 1e-6:  # the policy's periodic re-publication, to be ignored
                 write('remove/help_request', _string(dict(request, republished=True,
@@ -229,6 +234,10 @@ def test_the_report_tells_the_story(live_log, tmp_path):
     assert summary['outcome'] == 'goal reached'
     assert summary['help_requests'][0]['instructions'][0] == INSTRUCTION
     assert summary['help_requests'][0]['steps'] == [STEPS]
+    # What the robot said it saw, with the request, in both.
+    assert f'**What it saw:** {SAW}' in text
+    assert summary['help_requests'][0]['description'] == SAW
+    assert summary['help_requests'][0]['view'] == SAW_VIEW
 
 
 def _assert_real_image(path):

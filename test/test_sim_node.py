@@ -136,7 +136,7 @@ def test_the_operator_answers_each_request_once_even_one_it_heard_only_as_a_copy
         odom_pub = robot.create_publisher(Odometry, 'odom', 10)
         with executor_with(context, operator, robot) as executor:
             def request(stamp, republished):
-                payload = {'schema': 'remove/help_request/v1', 'stamp': stamp,
+                payload = {'schema': 'remove/help_request/v2', 'stamp': stamp,
                            'reason': 'uncertainty rose', 'republished': republished}
                 odom_pub.publish(conversions.odometry_msg(4.5, 0.0, 0.0, 0.0, 0.0, stamp))
                 help_pub.publish(conversions.json_msg(payload))

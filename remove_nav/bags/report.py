@@ -509,6 +509,7 @@ def summary(log: RunLog) -> dict:
             'epistemic': request.epistemic,
             'changepoint_probability': request.changepoint_probability,
             'mean_before': request.mean_before, 'mean_after': request.mean_after,
+            'description': request.description, 'view': request.view,
             'instructions': [x.text for x in instructions],
             'steps': [s.steps for s in executed]})
     return {'source': log.source, 'kind': log.kind, 'clock': log.clock,
@@ -580,6 +581,8 @@ def _request_lines(log: RunLog, i: int, request, paths, units) -> List[str]:
                      '(asked again every tick, taken as one).')
     if request.message:
         lines.append(f'- **The robot said:** "{request.message}"')
+    if request.description:
+        lines.append(f'- **What it saw:** {request.description}')
     instructions, sequences, feedback = log.responses(i)
     # A replay's requests are its own; what the operator said belongs to the recorded run.
     was = 'Recorded ' if log.kind == 'replay' else ''

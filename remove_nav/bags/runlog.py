@@ -64,7 +64,7 @@ class CostmapSnapshot:
 @dataclasses.dataclass
 class HelpRequest:
     """
-    One help request: when, where, and the ``remove/help_request/v1`` payload (why).
+    One help request: when, where, and the ``remove/help_request`` payload (why, what it saw).
 
     :param t: time [s] on the run's clock.
     :param pose: ``(x, y, yaw)`` [m, m, rad] in ``odom``, or None.
@@ -117,6 +117,18 @@ class HelpRequest:
     @property
     def message(self) -> str:
         return str(self.payload.get('message') or '')
+
+    @property
+    def description(self) -> str:
+        """Return what the robot said it saw ('' for a request of schema v1, which said none)."""
+        value = self.payload.get('description')
+        return value if isinstance(value, str) else ''
+
+    @property
+    def view(self) -> Optional[dict]:
+        """Return the request's ``view`` object (:mod:`remove_nav.core.view`), or None."""
+        value = self.payload.get('view')
+        return value if isinstance(value, dict) else None
 
 
 @dataclasses.dataclass

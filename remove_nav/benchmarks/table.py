@@ -182,6 +182,7 @@ def run_trial(task: Task) -> dict:
         for h in result.helps:
             helps.append(_help(obstacles, h.pose, h.time, h.reason, h.status, h.instruction))
             helps[-1]['told_m'] = round(float(h.told_m), 3)
+            helps[-1]['description'] = h.description
         record = _record(task, result.reached, result.collided, result.stuck, result.time,
                          result.path_length, result.straight_line, helps)
         record['policy_distance'] = round(float(result.policy_distance), 3)
@@ -240,6 +241,7 @@ def run_ros_trial(task: Task, wall_limit_s: float = 600.0) -> dict:
                 p = h.get('pose') or st['pose']
                 helps.append(_help(obstacles, (p['x'], p['y'], p['yaw']),
                                    float(h.get('stamp', 0.0)), h.get('reason', '')))
+                helps[-1]['description'] = h.get('description', '')
             for h, f in zip(helps, observer.feedback):
                 h['instruction'] = f.get('instruction', '')
                 h['status'] = 'ok' if f.get('status') == 'accepted' else f.get('status', '')

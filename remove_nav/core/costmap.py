@@ -231,6 +231,15 @@ def obstacle_groups(layer) -> Tuple[np.ndarray, int]:
     return labels, int(count)
 
 
+def inflation_kernel(config: CostmapConfig) -> Optional[np.ndarray]:
+    """
+    Return the disc the obstacle layer's cells are grown by (``inflation_radius``).
+
+    :return: ``(K, K)`` uint8, 1 inside the disc; None when the radius is under one cell.
+    """
+    return _disc_kernel(config.inflation_radius / config.resolution)
+
+
 def _disc_kernel(radius_cells: float) -> Optional[np.ndarray]:
     """Cells whose centres lie within ``radius_cells`` of the centre cell's, or None if 1x1."""
     reach = int(math.floor(radius_cells + 1e-9))
@@ -335,7 +344,7 @@ class CostmapBuilder:
         self._half = 0.5 * size
         self._inv_res = 1.0 / self.config.resolution
         self._half_diagonal = math.sqrt(2.0) * (self._half + 1.0) * self.config.resolution
-        self._kernel = _disc_kernel(self.config.inflation_radius / self.config.resolution)
+        self._kernel = inflation_kernel(self.config)
         self._beams_key = None
         self._beams = None
         self._blind_key = None

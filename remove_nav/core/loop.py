@@ -39,6 +39,7 @@ from remove_nav.core.protocol import (EMERGENCY_STOP, Mode, NO_PROGRESS, ORIGIN_
                                       UNCERTAINTY_ROSE)
 from remove_nav.core.safety import obstacle_in_path, ProgressWatch, velocity_limit
 from remove_nav.core.settings import setting, Settings
+from remove_nav.core.view import AHEAD, BEHIND, describe
 
 
 CONTROL_HZ = 20.0
@@ -232,6 +233,18 @@ class HuskyEmbodiment:
             return (f'I stopped: something is within {cfg.estop_distance:g} m '
                     f'{"ahead" if v > 0 else "behind"}. Tell me how to get past it.')
         return ''
+
+    def describe(self, obstacles, way: Optional[str] = None):
+        """
+        Describe the view of an obstacle layer for a help request (None: no layer).
+
+        :param way: for a stop, the way the robot was going (``ahead``, ``behind``).
+        """
+        if obstacles is None:
+            return None
+        cfg = self.config
+        return describe(obstacles, self.costmap, way, cfg.body_half_length,
+                        cfg.body_half_width)
 
     def clamp(self, command):
         return velocity_limit(command[0], command[1], self.config.max_linear_speed,
@@ -448,7 +461,8 @@ class RemoveLoop:
                 body.executor.cancel('emergency stop')
                 return self._ask(t, pose, EMERGENCY_STOP,
                                  why.replace('I stopped:', 'I stopped carrying out your steps:'),
-                                 'emergency stop: obstacle in the way of the steps')
+                                 'emergency stop: obstacle in the way of the steps',
+                                 seen=body.describe(obstacles, _way(command)))
         if result.finished:
             self.help = None
             self._set(Mode.NAVIGATING if self.goal is not None else Mode.IDLE,
@@ -471,7 +485,8 @@ class RemoveLoop:
         if self.progress.stalled(distance, t):
             return self._ask(t, pose, NO_PROGRESS, (
                 f'I have not got closer to the goal in {cfg.progress_timeout_s:g} s. Tell me '
-                'which way to go.'), 'no progress toward the goal')
+                'which way to go.'), 'no progress toward the goal',
+                seen=body.describe(obstacles, AHEAD))
         # What the person helped with is known, and what is out of the way does not matter:
         # neither is the policy's to see. The stop sees all but what the person had the robot
         # drive through.
@@ -484,13 +499,13 @@ class RemoveLoop:
         why = body.blocked(for_stop, decision.command)
         if why:
             return self._ask(t, pose, EMERGENCY_STOP, why, 'emergency stop: obstacle in the '
-                             'path', decision)
+                             'path', decision, body.describe(obstacles, _way(decision.command)))
         return self._tick(t, body.clamp(decision.command), decision=decision,
                           policy_output=decision)
 
-    def _ask(self, t, pose, reason, message, mode_reason, decision=None) -> Tick:
+    def _ask(self, t, pose, reason, message, mode_reason, decision=None, seen=None) -> Tick:
         self.help = policy_help(t, pose, reason, message,
-                                decision.epistemic if decision is not None else None)
+                                decision.epistemic if decision is not None else None, seen)
         self._help_sent = t
         self._set(Mode.WAITING_FOR_HELP, mode_reason, t)
         return self._tick(t, self.body.zero, help=self.help, decision=decision)
@@ -512,6 +527,11 @@ class RemoveLoop:
     def steps(self) -> Tuple:
         """Return the operator's steps being executed (``[{'action', 'amount'}]``)."""
         return tuple(s.to_mapping() for s in self.body.executor.steps)
+
+
+def _way(command) -> str:
+    """Return the way a command drives: ``behind`` when backwards, else ``ahead``."""
+    return BEHIND if command[0] < 0 else AHEAD
 
 
 NO_POSE = object()
@@ -613,7 +633,8 @@ class ControlPeriod:
         if request_pose is None:
             request_pose = pose
         update = self.monitor.update(out.epistemic, t,
-                                     None if request_pose is NO_POSE else request_pose)
+                                     None if request_pose is NO_POSE else request_pose,
+                                     lambda: self.loop.body.describe(obstacles))
         if update is None or update.request is None or not may_ask:
             return Period(tick, update, tick.help)
         transition = self.loop.on_help_request(update.request, t)

@@ -130,7 +130,7 @@ class MonitorUpdate:
     What one sample did.
 
     :param result: the detector's result (``rejected`` for a sample that was not finite).
-    :param request: the ``remove/help_request/v1`` payload when it asked, else None.
+    :param request: the ``remove/help_request/v2`` payload when it asked, else None.
     """
 
     result: ChangepointResult
@@ -167,7 +167,8 @@ class HelpMonitor:
         """Whether the next sample feeds the detector."""
         return self.mode in (None, Mode.NAVIGATING) and not self._asked
 
-    def update(self, epistemic: float, t: float, pose=None) -> Optional[MonitorUpdate]:
+    def update(self, epistemic: float, t: float, pose=None,
+               view=None) -> Optional[MonitorUpdate]:
         """
         One sample of the policy's epistemic uncertainty.
 
@@ -175,6 +176,9 @@ class HelpMonitor:
         :param t: the sample's stamp [s].
         :param pose: ``(x, y, yaw)`` of the robot then, for the request, or None; or a function
             that gives it (called only for a request: a node reads odometry only then).
+        :param view: what the robot saw then, for the request (a
+            :class:`~remove_nav.core.view.ViewDescription`), or None; or a function that
+            gives it (called only for a request).
         :return: None when the detector is not listening, else the :class:`MonitorUpdate`.
         """
         if not self.listening:
@@ -186,4 +190,6 @@ class HelpMonitor:
         self.requests += 1
         if callable(pose):
             pose = pose()
-        return MonitorUpdate(result, uncertainty_help(result, epistemic, t, pose))
+        if callable(view):
+            view = view()
+        return MonitorUpdate(result, uncertainty_help(result, epistemic, t, pose, view))

@@ -23,7 +23,7 @@ class Mode(enum.StrEnum):
     GOAL_REACHED = 'GOAL_REACHED'
 
 
-HELP_REQUEST_SCHEMA = 'remove/help_request/v1'
+HELP_REQUEST_SCHEMA = 'remove/help_request/v2'
 STATE_SCHEMA = 'remove/state/v1'
 ACTION_SEQUENCE_SCHEMA = 'remove/action_sequence/v1'
 FEEDBACK_SCHEMA = 'remove/feedback/v1'
@@ -68,14 +68,16 @@ def _pose(pose) -> dict:
     return {'x': float(pose[0]), 'y': float(pose[1]), 'yaw': float(pose[2])}
 
 
-def uncertainty_help(result, epistemic: float, stamp: float, pose=None) -> dict:
+def uncertainty_help(result, epistemic: float, stamp: float, pose=None, view=None) -> dict:
     """
-    Build the monitor's ``remove/help_request/v1`` payload for a detector result that asked.
+    Build the monitor's ``remove/help_request/v2`` payload for a detector result that asked.
 
     :param result: the :class:`~remove_nav.core.changepoint.ChangepointResult` with ``help``.
     :param epistemic: the sample that triggered it [nats].
     :param stamp: the sample's time [s].
     :param pose: ``(x, y, yaw)`` of the robot [m, rad] in ``odom``, or None when unknown.
+    :param view: what the robot saw then (a
+        :class:`~remove_nav.core.view.ViewDescription`), or None when it had no cost map.
     """
     before, after, ratio = (_finite(result.mean_before), _finite(result.mean_after),
                             _finite(result.ratio))
@@ -92,15 +94,33 @@ def uncertainty_help(result, epistemic: float, stamp: float, pose=None) -> dict:
     }
     if pose is not None:
         payload['pose'] = _pose(pose)
+    payload.update(_seen(view))
     return payload
 
 
 def policy_help(stamp: float, pose, reason: str, message: str,
-                epistemic: Optional[float] = None) -> dict:
-    """Build the policy's own ``remove/help_request/v1`` payload (emergency stop, no progress)."""
-    return {'schema': HELP_REQUEST_SCHEMA, 'stamp': float(stamp), 'reason': reason,
-            'origin': ORIGIN_POLICY, 'epistemic': _finite(epistemic), 'pose': _pose(pose),
-            'message': message}
+                epistemic: Optional[float] = None, view=None) -> dict:
+    """
+    Build the policy's own ``remove/help_request/v2`` payload (emergency stop, no progress).
+
+    :param view: what the robot saw then, as for :func:`uncertainty_help`.
+    """
+    payload = {'schema': HELP_REQUEST_SCHEMA, 'stamp': float(stamp), 'reason': reason,
+               'origin': ORIGIN_POLICY, 'epistemic': _finite(epistemic), 'pose': _pose(pose),
+               'message': message}
+    payload.update(_seen(view))
+    return payload
+
+
+NO_VIEW = 'I have no cost map to tell what is around me.'
+"""A request's ``description`` when the robot had no cost map to describe."""
+
+
+def _seen(view) -> dict:
+    """Return a request's ``description`` (text) and ``view`` (object or None)."""
+    if view is None:
+        return {'description': NO_VIEW, 'view': None}
+    return {'description': view.description, 'view': view.payload()}
 
 
 def checked_help_request(payload: Mapping[str, Any]) -> dict:
@@ -108,7 +128,8 @@ def checked_help_request(payload: Mapping[str, Any]) -> dict:
     Check that a decoded ``remove/help_request``'s fields have the types readers rely on.
 
     ``pose`` absent or ``{x, y[, yaw]}`` of numbers, ``stamp`` absent or a number, ``reason``,
-    ``origin`` and ``message`` absent or text. (The schema says what it is; this says that
+    ``origin``, ``message`` and ``description`` absent or text, ``view`` absent, null or an
+    object. (The schema says what it is; this says that
     acting on it cannot fail.)
 
     :raises ValueError: naming the field.
@@ -120,9 +141,11 @@ def checked_help_request(payload: Mapping[str, Any]) -> dict:
             raise ValueError(f'pose must be {{"x": m, "y": m, "yaw": rad}}, got {pose!r:.80}')
     if not (payload.get('stamp') is None or _is_number(payload['stamp'])):
         raise ValueError(f'stamp must be a number of seconds, got {payload["stamp"]!r:.80}')
-    for key in ('reason', 'origin', 'message'):
+    for key in ('reason', 'origin', 'message', 'description'):
         if not (payload.get(key) is None or isinstance(payload[key], str)):
             raise ValueError(f'{key} must be text, got {payload[key]!r:.80}')
+    if not (payload.get('view') is None or isinstance(payload['view'], dict)):
+        raise ValueError(f'view must be an object, got {payload["view"]!r:.80}')
     return dict(payload)
 
 

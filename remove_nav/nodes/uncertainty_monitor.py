@@ -1,9 +1,10 @@
 """
 ``uncertainty_monitor``: watches the epistemic-uncertainty stream and asks for help when it jumps.
 
-Subscribes ``remove/uncertainty`` (x = epistemic, nats), ``remove/state`` (transient local) and
-``odom`` (for the pose in the request); publishes ``remove/help_request`` (JSON, schema
-``remove/help_request/v1``) and ``remove/changepoint`` (``Vector3Stamped``: x the posterior
+Subscribes ``remove/uncertainty`` (x = epistemic, nats), ``remove/state`` (transient local),
+``odom`` (for the pose in the request) and ``remove/costmap`` (for what the request says the
+robot sees: :mod:`remove_nav.core.view`); publishes ``remove/help_request`` (JSON, schema
+``remove/help_request/v2``) and ``remove/changepoint`` (``Vector3Stamped``: x the posterior
 probability of a recent changepoint, y and z the regime means before and after it [nats]), for
 plots. When to feed, reset and hold off the detector is
 :class:`~remove_nav.core.monitor.HelpMonitor`'s.
@@ -13,13 +14,15 @@ import dataclasses
 import math
 
 from geometry_msgs.msg import Vector3Stamped
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from remove_nav import conversions
+from remove_nav.core.language.grounding import View
 from remove_nav.core.monitor import HelpMonitor, MonitorConfig
 from remove_nav.core.protocol import Mode, STATE_SCHEMA, Topic
 from remove_nav.core.settings import setting
+from remove_nav.core.view import describe
 from remove_nav.nodes import Diagnostics, diagnostics_setting, OK, Readers, Reasons, run_node
 from remove_nav.params import declare_settings
 from std_msgs.msg import String
@@ -55,6 +58,7 @@ class UncertaintyMonitorNode(Node):
             'state-failed', 'state', self._on_state), latched)
         self.readers = Readers(self)
         self._odom = self.readers.latest(Odometry, Topic.ODOM, 10, conversions.stamped_pose)
+        self._costmap = self.readers.latest(OccupancyGrid, Topic.COSTMAP, 1)
         self.diagnostics = Diagnostics(self, self._diagnose,
                                        topic=self.config.diagnostics_topic)
 
@@ -81,6 +85,20 @@ class UncertaintyMonitorNode(Node):
         odom = self._odom.get()
         return odom[0] if odom is not None else None
 
+    def _view(self):
+        """Describe the latest ``remove/costmap`` (None: none yet, or one that cannot be)."""
+        msg = self._costmap.get()
+        if msg is None:
+            return None
+        info = msg.info
+        try:
+            view = View.from_occupancy(msg.data, info.width, info.height, info.resolution)
+        except ValueError as exc:
+            self.reasons.warn('costmap', f'remove/costmap not described: {exc}')
+            return None
+        self.reasons.clear('costmap')
+        return describe(view.obstacle, view.config)
+
     def _on_state(self, msg):
         try:
             state = conversions.parse_json_msg(msg, STATE_SCHEMA)
@@ -95,7 +113,7 @@ class UncertaintyMonitorNode(Node):
     def _on_uncertainty(self, msg):
         epistemic = msg.vector.x
         update = self.monitor.update(epistemic, conversions.to_seconds(msg.header.stamp),
-                                     self._pose)
+                                     self._pose, self._view)
         if update is None:
             return
         result = update.result

@@ -50,6 +50,12 @@ class HelpEvent:
     status: str = ''
     steps: list = dataclasses.field(default_factory=list)
     told_m: float = 0.0          # metres of driving the answer asked for
+    request: dict = dataclasses.field(default_factory=dict)   # the help request's payload
+
+    @property
+    def description(self) -> str:
+        """Return what the request said the robot saw ('' when it said nothing)."""
+        return str(self.request.get('description') or '')
 
 
 @dataclasses.dataclass
@@ -164,7 +170,8 @@ def run_episode(world: HuskyWorld, policy, monitor: Optional[MonitorConfig] = No
                 epistemic.append(tick.policy_output.epistemic)
             if asked is not None:
                 helps.append(HelpEvent(t, world.pose(), asked['reason'],
-                                       nearest_obstacle(world, pose[0], pose[1])))
+                                       nearest_obstacle(world, pose[0], pose[1]),
+                                       request=dict(asked)))
                 if translator is not None and len(helps) <= max_helps:
                     schedule.hear(asked, t)
             if translator is not None and schedule.due(t) and \

@@ -154,6 +154,11 @@ class GridEmbodiment:
         return ''
 
     @staticmethod
+    def describe(grid_map, way=None):
+        """Describe nothing: a grid world's cells are not a cost map of a view."""
+        return None
+
+    @staticmethod
     def clamp(move):
         return move
 

@@ -1,0 +1,291 @@
+"""
+What the robot sees when it asks for help, in numbers and in words, from its own cost map.
+
+A help request carries it (``view`` and ``description`` of ``remove/help_request/v2``), so a
+person who sees only the request knows what is in front of the robot. Everything comes from
+the robot-centric obstacle layer of :mod:`remove_nav.core.costmap` at the time of asking
+(REP-103 ``base_link``: x forward, y left), never from a simulator's ground truth.
+
+The layer's cells are grown by the inflation radius; eroding them by the same disc gives
+back the cells of what the laser saw (a morphological closing of its returns), whose edges
+are reported. The groups are the layer's connected groups
+(:func:`~remove_nav.core.costmap.obstacle_groups`, as grounding uses them), so two things
+count as one when the chassis could not pass between them anyway.
+
+- **obstacles**: each group with cells ahead of ``base_link``: how far its near side is from
+  the front bumper, how far it reaches to the left and right of the centre line (left
+  positive), and on which sides it runs out of view;
+- **gaps**: the narrowest passage between two groups, where no third one lies across it,
+  when it is at least the chassis's width plus a margin on each side: its bearing from
+  ``base_link``, its width, and how far its middle is from the bumper;
+- **ends**: where the view ends, ahead (from the bumper) and to either side;
+- **blocked** (an emergency stop, no progress): which way is blocked and how close, from the
+  chassis.
+"""
+
+import dataclasses
+import math
+from typing import List, Optional, Tuple
+
+import cv2
+import numpy as np
+from remove_nav.core import husky
+from remove_nav.core.costmap import cell_centres, CostmapConfig, inflation_kernel, \
+    obstacle_groups
+
+GAP_MARGIN = 0.1
+"""Clearance a gap leaves on each side of the chassis to be given [m]."""
+
+AHEAD, BEHIND, LEFT, RIGHT = 'ahead', 'behind', 'left', 'right'
+
+_MAX_SAID = 4     # obstacles and gaps the description names (the view holds all)
+
+
+@dataclasses.dataclass(frozen=True)
+class Obstacle:
+    """
+    A group of obstacle cells ahead.
+
+    :param distance: from the front bumper to its near side [m]; 0 beside the chassis.
+    :param left: its leftmost edge [m], left of the centre line positive.
+    :param right: its rightmost edge [m] (negative: right of the centre line).
+    :param out_of_view: the sides on which it goes on beyond the view (``left``, ``right``,
+        ``ahead``); there its edge is the view's.
+    """
+
+    distance: float
+    left: float
+    right: float
+    out_of_view: Tuple[str, ...] = ()
+
+
+@dataclasses.dataclass(frozen=True)
+class Gap:
+    """
+    A passage between two obstacles that the chassis fits through.
+
+    :param bearing: of its middle from ``base_link`` [deg], left positive.
+    :param width: edge to edge at its narrowest [m].
+    :param distance: from the front bumper to its middle, along the heading [m].
+    """
+
+    bearing: float
+    width: float
+    distance: float
+
+
+@dataclasses.dataclass(frozen=True)
+class Blocked:
+    """
+    Which way is blocked and how close.
+
+    :param way: ``ahead``, ``behind``, ``left`` or ``right``.
+    :param distance: from the chassis (the bumper or the side) to the obstacle [m].
+    """
+
+    way: str
+    distance: float
+
+
+@dataclasses.dataclass(frozen=True)
+class ViewDescription:
+    """
+    The view ahead as a help request gives it.
+
+    :param obstacles: nearest first.
+    :param gaps: nearest first.
+    :param ends: ``(ahead, left, right)`` where the view ends [m]: ahead from the front
+        bumper, to each side from the centre line.
+    :param min_gap: the narrowest gap given [m] (the chassis's width and the margins).
+    :param blocked: for a stop, which way is blocked; else None.
+    """
+
+    obstacles: Tuple[Obstacle, ...]
+    gaps: Tuple[Gap, ...]
+    ends: Tuple[float, float, float]
+    min_gap: float
+    blocked: Optional[Blocked] = None
+
+    def payload(self) -> dict:
+        """Return the ``view`` object of a help request (plain values, metres and degrees)."""
+        return {
+            'frame': 'base_link',
+            'obstacles': [{'distance': _cm(o.distance), 'left': _cm(o.left),
+                           'right': _cm(o.right), 'out_of_view': list(o.out_of_view)}
+                          for o in self.obstacles],
+            'gaps': [{'bearing': round(g.bearing, 1), 'width': _cm(g.width),
+                      'distance': _cm(g.distance)} for g in self.gaps],
+            'ends': {'ahead': _cm(self.ends[0]), 'left': _cm(self.ends[1]),
+                     'right': _cm(self.ends[2])},
+            'min_gap': _cm(self.min_gap),
+            'blocked': None if self.blocked is None else
+            {'way': self.blocked.way, 'distance': _cm(self.blocked.distance)},
+        }
+
+    @property
+    def description(self) -> str:
+        """Return the view in one or two sentences (three with a stop), for a person."""
+        sentences = []
+        if self.blocked is not None:
+            sentences.append(_blocked_words(self.blocked))
+        if not self.obstacles:
+            sentences.append(f'Nothing in view ahead: clear for {self.ends[0]:.1f} m ahead '
+                             f'and {min(self.ends[1:]):.1f} m to each side.')
+            return ' '.join(sentences)
+        things = [_obstacle_words(o) for o in self.obstacles[:_MAX_SAID]]
+        things[1:] = [f'something else {t[len("Something "):]}' for t in things[1:]]
+        more = len(self.obstacles) - _MAX_SAID
+        sentences.append('; '.join(things) + (f'; and {more} more' if more > 0 else '') + '.')
+        if self.gaps:
+            gaps = [_gap_words(g) for g in self.gaps[:_MAX_SAID]]
+            gaps[1:] = [f'another {t[len("A gap "):]}' for t in gaps[1:]]
+            sentences.append('; '.join(gaps) + '.')
+        elif len(self.obstacles) > 1:
+            sentences.append(f'No gap between them is {self.min_gap:.1f} m wide, as I need.')
+        return ' '.join(sentences)
+
+
+def describe(layer, config: CostmapConfig, blocked: Optional[str] = None,
+             half_length: float = husky.HALF_LENGTH, half_width: float = husky.HALF_WIDTH,
+             margin: float = GAP_MARGIN) -> ViewDescription:
+    """
+    Describe the view of an obstacle layer.
+
+    :param layer: ``(L, L)`` obstacle layer, non-zero where an inflated obstacle cell is
+        (``[row, col]`` = ``[+y, +x]``).
+    :param config: the cost map's layout and inflation radius.
+    :param blocked: for a stop, the way the robot was going (``ahead`` or ``behind``): the
+        nearest obstacle in the chassis's strip that way, else the nearest one around it, is
+        given as blocking; None for no such sentence.
+    :param half_length: ``base_link`` to the bumpers [m].
+    :param half_width: ``base_link`` to the sides [m].
+    :param margin: clearance a gap leaves on each side of the chassis [m].
+    :raises ValueError: for a layer that is not ``(L, L)`` or an unknown ``blocked``.
+    """
+    size = config.size_cells
+    layer = np.asarray(layer)
+    if layer.shape != (size, size):
+        raise ValueError(f'a view needs a ({size}, {size}) obstacle layer, got {layer.shape}')
+    if blocked not in (None, AHEAD, BEHIND):
+        raise ValueError(f"blocked must be None, 'ahead' or 'behind', got {blocked!r}")
+    labels, _ = obstacle_groups(layer)
+    real = _seen_cells(labels > 0, config)
+    rows, cols = np.nonzero(real)
+    xs, ys = cell_centres(config)
+    x, y, group = xs[cols], ys[rows], labels[rows, cols]
+    res, half_side = config.resolution, 0.5 * size * config.resolution
+    ends = (half_side - half_length, half_side, half_side)
+    min_gap = 2.0 * (half_width + margin)
+    ahead = x > 0.0
+    obstacles, members = [], []
+    for g in np.unique(group[ahead]):
+        mine = ahead & (group == g)
+        gx, gy, grow, gcol = x[mine], y[mine], rows[mine], cols[mine]
+        out = tuple(side for side, cut in ((LEFT, grow.max() >= size - 1),
+                                           (RIGHT, grow.min() <= 0),
+                                           (AHEAD, gcol.max() >= size - 1)) if cut)
+        obstacles.append(Obstacle(max(0.0, float(gx.min()) - 0.5 * res - half_length),
+                                  float(gy.max()) + 0.5 * res, float(gy.min()) - 0.5 * res,
+                                  out))
+        members.append(np.stack([gx, gy], axis=1))
+    order = sorted(range(len(obstacles)),
+                   key=lambda i: (obstacles[i].distance, obstacles[i].right))
+    obstacles = [obstacles[i] for i in order]
+    members = [members[i] for i in order]
+    gaps = _gaps(members, res, min_gap, half_length)
+    stop = None
+    if blocked is not None and len(x):
+        stop = _blocking(x, y, res, blocked, half_length, half_width + margin, half_width)
+    return ViewDescription(tuple(obstacles), tuple(gaps), ends, min_gap, stop)
+
+
+def _seen_cells(grown, config: CostmapConfig) -> np.ndarray:
+    """Return the cells of what was seen: the grown ones eroded by the inflation disc."""
+    kernel = inflation_kernel(config)
+    if kernel is None:
+        return grown
+    # Beyond the map's edge, the map mirrored: what runs out of view goes on and keeps its
+    # cells up to the edge, and what ends near the edge (its returns' discs cut by it) ends
+    # where it ends, as mirrored returns add nothing inside the map.
+    return cv2.erode(grown.astype(np.uint8), kernel,
+                     borderType=cv2.BORDER_REFLECT).astype(bool)
+
+
+def _gaps(members: List[np.ndarray], res: float, min_gap: float,
+          half_length: float) -> List[Gap]:
+    """Return the narrowest passage between each two groups where the chassis fits."""
+    gaps = []
+    for i in range(len(members)):
+        for j in range(i + 1, len(members)):
+            a, b = members[i], members[j]
+            d = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+            k = int(np.argmin(d))
+            pa, pb = a[k // len(b)], b[k % len(b)]
+            width = float(d.flat[k]) - res
+            middle = 0.5 * (pa + pb)
+            if width < min_gap or middle[0] <= 0.0:
+                continue
+            others = [m for n, m in enumerate(members) if n not in (i, j)]
+            if others and _crosses(pa, pb, np.concatenate(others), res):
+                continue
+            gaps.append(Gap(math.degrees(math.atan2(middle[1], middle[0])), width,
+                            max(0.0, float(middle[0]) - half_length)))
+    return sorted(gaps, key=lambda g: (g.distance, g.bearing))
+
+
+def _crosses(pa, pb, cells: np.ndarray, res: float) -> bool:
+    """Return whether any cell lies on the segment from ``pa`` to ``pb``."""
+    steps = max(2, int(math.ceil(float(np.hypot(*(pb - pa))) / (0.5 * res))) + 1)
+    line = pa[None, :] + np.linspace(0.0, 1.0, steps)[:, None] * (pb - pa)[None, :]
+    near = np.abs(line[:, None, :] - cells[None, :, :]).max(axis=2) <= 0.5 * res
+    return bool(near.any())
+
+
+def _blocking(x, y, res, way, half_length, strip, half_width) -> Blocked:
+    """Return the nearest obstacle in the strip ``way``, else the nearest around the chassis."""
+    sign = 1.0 if way == AHEAD else -1.0
+    front = sign * x - 0.5 * res - half_length
+    in_strip = (np.abs(y) - 0.5 * res <= strip) & (sign * x > 0.0)
+    if in_strip.any():
+        return Blocked(way, max(0.0, float(front[in_strip].min())))
+    dx = np.maximum(np.abs(x) - 0.5 * res - half_length, 0.0)
+    dy = np.maximum(np.abs(y) - 0.5 * res - half_width, 0.0)
+    k = int(np.argmin(np.hypot(dx, dy)))
+    if dx[k] >= dy[k]:
+        side = AHEAD if x[k] > 0 else BEHIND
+    else:
+        side = LEFT if y[k] > 0 else RIGHT
+    return Blocked(side, float(np.hypot(dx[k], dy[k])))
+
+
+def _cm(value: float) -> float:
+    return round(float(value), 2)
+
+
+def _side(y: float) -> str:
+    if abs(y) < 0.05:
+        return 'my centre line'
+    return f'{abs(y):.1f} m {"left" if y > 0 else "right"}'
+
+
+def _obstacle_words(o: Obstacle) -> str:
+    where = f'{o.distance:.1f} m ahead' if o.distance >= 0.05 else 'beside me'
+    right, left = _side(o.right), _side(o.left)
+    words = f'Something {where}, ' + (f'at {left}' if right == left else
+                                      f'from {right} to {left}')
+    if o.out_of_view:
+        words += ', going on beyond my view ' + ' and '.join(
+            'ahead' if side == AHEAD else f'to the {side}' for side in o.out_of_view)
+    return words
+
+
+def _gap_words(g: Gap) -> str:
+    towards = 'straight ahead' if abs(g.bearing) < 3.0 else \
+        f'{abs(g.bearing):.0f} degrees to the {"left" if g.bearing > 0 else "right"}'
+    return f'A gap {g.width:.1f} m wide opens {towards}, {g.distance:.1f} m ahead'
+
+
+def _blocked_words(b: Blocked) -> str:
+    part = {AHEAD: 'front bumper', BEHIND: 'rear bumper'}.get(b.way, f'{b.way} side')
+    way = b.way if b.way in (AHEAD, BEHIND) else f'on the {b.way}'
+    return f'Blocked {way}: something {b.distance:.1f} m from my {part}.'

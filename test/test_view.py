@@ -1,0 +1,134 @@
+"""What a help request says the robot sees, from cost maps of synthetic scans of known things."""
+
+import math
+
+import numpy as np
+import pytest
+
+from remove_nav.core import husky
+from remove_nav.core.costmap import CostmapBuilder, CostmapConfig
+from remove_nav.core.view import describe
+
+CONFIG = CostmapConfig()
+EDGE_M = 0.15
+BEARING_DEG = 10.0
+
+
+def _scan(segments, beams=1440):
+    """Return a 360-degree scan from base_link of line ``segments`` ((x0, y0), (x1, y1)) [m]."""
+    angles = -math.pi + np.arange(beams) * (2 * math.pi / beams)
+    ranges = np.full(beams, np.inf)
+    dx, dy = np.cos(angles), np.sin(angles)
+    for (x0, y0), (x1, y1) in segments:
+        ex, ey = x1 - x0, y1 - y0
+        den = dx * ey - dy * ex
+        with np.errstate(divide='ignore', invalid='ignore'):
+            t = (x0 * ey - y0 * ex) / den
+            u = (x0 * dy - y0 * dx) / den
+        hit = (np.abs(den) > 1e-12) & (t > 0) & (u >= 0) & (u <= 1)
+        ranges[hit] = np.minimum(ranges[hit], t[hit])
+    return ranges, -math.pi, 2 * math.pi / beams
+
+
+def _box(x0, x1, y0, y1):
+    return [((x0, y0), (x1, y0)), ((x1, y0), (x1, y1)), ((x1, y1), (x0, y1)),
+            ((x0, y1), (x0, y0))]
+
+
+def _seen(segments, blocked=None):
+    builder = CostmapBuilder(CONFIG)
+    ranges, angle_min, increment = _scan(segments)
+    builder.update(ranges, angle_min, increment, 0.1, 30.0, (0.0, 0.0, 0.0), (5.0, 0.0))
+    return describe(builder.obstacle_layer, CONFIG, blocked)
+
+
+def _wall_with_gap(right, left, x=1.3):
+    """Return a wall across the view at ``x`` [m], open from ``right`` to ``left`` [m]."""
+    return [((x, -3.0), (x, right)), ((x, left), (x, 3.0))]
+
+
+def test_a_wall_with_a_gap_gives_both_parts_and_the_gap_where_they_are():
+    view = _seen(_wall_with_gap(-0.2, 0.8))
+    right, left = view.obstacles if view.obstacles[0].right < 0 else view.obstacles[::-1]
+    bumper = 1.3 - husky.HALF_LENGTH
+    for part in (right, left):
+        assert part.distance == pytest.approx(bumper, abs=EDGE_M)
+    assert right.left == pytest.approx(-0.2, abs=EDGE_M)
+    assert left.right == pytest.approx(0.8, abs=EDGE_M)
+    # The wall runs out of view on both sides: there its edge is the view's.
+    assert right.out_of_view == ('right',) and left.out_of_view == ('left',)
+    assert right.right == pytest.approx(-view.ends[2]) and left.left == pytest.approx(view.ends[1])
+    gap, = view.gaps
+    assert gap.width == pytest.approx(1.0, abs=EDGE_M)
+    assert gap.bearing == pytest.approx(math.degrees(math.atan2(0.3, 1.3)), abs=BEARING_DEG)
+    assert gap.distance == pytest.approx(bumper, abs=EDGE_M)
+    text = view.description
+    # The words say the numbers checked above.
+    assert (f'A gap {gap.width:.1f} m wide opens {gap.bearing:.0f} degrees to the left, '
+            f'{gap.distance:.1f} m ahead.') in text, text
+    assert f'from {left.right:.1f} m left to 2.0 m left, going on beyond my view to the left' \
+        in text, text
+
+
+def test_two_crates_are_given_apart_with_the_passage_between_them():
+    view = _seen(_box(1.2, 1.6, -1.4, -0.5) + _box(1.5, 1.9, 0.6, 1.2))
+    near, far = view.obstacles
+    assert (near.distance, near.right, near.left) == pytest.approx(
+        (1.2 - husky.HALF_LENGTH, -1.4, -0.5), abs=EDGE_M)
+    assert (far.distance, far.right, far.left) == pytest.approx(
+        (1.5 - husky.HALF_LENGTH, 0.6, 1.2), abs=EDGE_M)
+    assert 'left' not in near.out_of_view + far.out_of_view
+    gap, = view.gaps
+    # The nearest corners: (1.2, -0.5) and (1.5, 0.6).
+    assert gap.width == pytest.approx(math.hypot(0.3, 1.1), abs=EDGE_M)
+    assert gap.bearing == pytest.approx(math.degrees(math.atan2(0.05, 1.35)), abs=BEARING_DEG)
+    payload = view.payload()
+    assert payload['gaps'][0]['width'] == pytest.approx(gap.width, abs=0.01)
+    assert [o['left'] for o in payload['obstacles']] == pytest.approx([-0.5, 1.2], abs=EDGE_M)
+    assert view.description.startswith(
+        f'Something {near.distance:.1f} m ahead, from {-near.right:.1f} m right to '
+        f'{-near.left:.1f} m right; something else {far.distance:.1f} m ahead'), \
+        view.description
+
+
+def test_nothing_in_view_says_how_far_it_sees():
+    view = _seen([((5.0, -1.0), (5.0, 1.0))])       # beyond the map: not in view
+    assert view.obstacles == () and view.gaps == ()
+    assert view.ends == pytest.approx((2.03125 - husky.HALF_LENGTH, 2.03125, 2.03125))
+    assert view.description == ('Nothing in view ahead: clear for 1.5 m ahead and 2.0 m to '
+                                'each side.')
+    assert view.payload()['obstacles'] == []
+
+
+@pytest.mark.parametrize('opening', [0.8, 0.6])
+def test_a_gap_narrower_than_the_chassis_is_not_given(opening):
+    view = _seen(_wall_with_gap(-0.5 * opening, 0.5 * opening))
+    assert view.gaps == ()
+    assert view.min_gap > 2 * husky.HALF_WIDTH
+    assert 'gap' not in view.description.replace('No gap between them', '')
+    if len(view.obstacles) == 2:      # 0.8 m: two parts, where they are, but no gap
+        right, left = sorted(view.obstacles, key=lambda o: o.right)
+        assert (right.left, left.right) == pytest.approx((-0.4, 0.4), abs=EDGE_M)
+        assert 'No gap between them is 0.9 m wide' in view.description
+    else:                             # 0.6 m: the grown cells join: one wall across
+        wall, = view.obstacles
+        assert wall.out_of_view == ('left', 'right')
+
+
+def test_a_stop_says_which_way_is_blocked_and_how_close():
+    view = _seen(_box(0.9, 1.3, -0.3, 0.3), blocked='ahead')
+    assert view.blocked.way == 'ahead'
+    assert view.blocked.distance == pytest.approx(0.9 - husky.HALF_LENGTH, abs=EDGE_M)
+    assert view.description.startswith(
+        f'Blocked ahead: something {view.blocked.distance:.1f} m from my front bumper. '
+        'Something')
+    # Nothing in the strip ahead: the nearest thing around the chassis is the one given.
+    side = _seen([((-0.4, 0.6), (0.4, 0.6))], blocked='ahead')
+    assert side.blocked.way == 'left'
+    assert side.blocked.distance == pytest.approx(0.6 - husky.HALF_WIDTH, abs=EDGE_M)
+    assert describe(np.zeros((65, 65)), CONFIG).blocked is None
+
+
+def test_a_layer_of_another_size_is_refused_by_name():
+    with pytest.raises(ValueError, match=r'\(65, 65\) obstacle layer'):
+        describe(np.zeros((10, 10)), CONFIG)
