@@ -3,10 +3,11 @@ One person, several robots: what a fleet console keeps track of, without ROS.
 
 Every robot runs its whole stack under its own namespace (``/robot1``, ``/a200_0000``); a robot
 is in the fleet while something publishes ``<namespace>/remove/help_request`` (its uncertainty
-monitor). :class:`Fleet` holds, per robot, its open help requests (a request is open from when
-it is heard until the robot's mode leaves ``WAITING_FOR_HELP`` or an answer is sent to it), its
-mode, the e-stop and the last feedback, and says which robot an answer goes to: the one the
-person selected, else the one that has waited longest.
+monitor). :class:`Fleet` holds, per robot, its open help requests (a request is open from when it
+is heard until the robot's mode leaves ``WAITING_FOR_HELP`` or an answer is sent to it), its mode,
+the e-stop and the last feedback (a request keeps what the robot said it saw, its ``description``),
+and says which robot an answer goes to: the one the person selected, else the one that has waited
+longest.
 """
 
 import dataclasses
@@ -50,6 +51,8 @@ class Request:
     stamp: object
     heard_at: float
     message: str
+    description: str = ''
+    """What the robot said it saw (the request's ``description``); empty when it said nothing."""
 
 
 @dataclasses.dataclass
@@ -96,7 +99,8 @@ class Fleet:
         stamp = payload.get('stamp')
         if any(r.stamp == stamp for r in robot.requests):
             return None               # re-published while waiting: the same request
-        request = Request(namespace, stamp, t, str(payload.get('message', '')))
+        request = Request(namespace, stamp, t, str(payload.get('message', '')),
+                          str(payload.get('description') or ''))
         robot.requests.append(request)
         return request
 
@@ -148,6 +152,8 @@ class Fleet:
         out = []
         for r in self.open_requests():
             out.append(f'  {robot_name(r.robot)} waits {t - r.heard_at:5.1f} s: {r.message}')
+            if r.description:
+                out.append(f'      {r.description}')
         if not out:
             out.append('  no robot is waiting for help')
         target = self.target()

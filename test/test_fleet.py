@@ -57,7 +57,8 @@ class Monitor(Node):
     def ask(self, stamp):
         self.pub.publish(String(data=json.dumps({
             'schema': protocol.HELP_REQUEST_SCHEMA, 'stamp': stamp,
-            'reason': 'uncertainty rose', 'message': f'{self.get_namespace()} is unsure'})))
+            'reason': 'uncertainty rose', 'message': f'{self.get_namespace()} is unsure',
+            'description': f'Something 1.0 m ahead of {self.get_namespace()}.'})))
 
 
 class Robots(Node):
@@ -91,6 +92,14 @@ def test_two_robots_asking_at_once_each_answer_moves_only_its_robot():
             monitors['/robot1'].ask(100.0)
             monitors['/robot2'].ask(100.3)                # within the same second
             assert spin_until(executor, lambda: len(console.fleet.open_requests()) == 2)
+            # Each robot's description is printed under its request, and kept with it.
+            for ns in spaces:
+                name = ns.strip('/')
+                assert (f'*** {name} ASKS FOR HELP: {ns} is unsure\n'
+                        f'    {name} sees: Something 1.0 m ahead of {ns}.') in out.getvalue()
+            listed = console.fleet.lines(console.now())
+            assert listed[1] == '      Something 1.0 m ahead of /robot1.'
+            assert listed[3] == '      Something 1.0 m ahead of /robot2.'
             assert spin_until(executor, lambda: all(
                 console._handles[ns][0].get_subscription_count() > 0 for ns in spaces))
             assert console.say('go forward 1 m') == '/robot1'          # waited longest

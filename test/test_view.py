@@ -7,7 +7,7 @@ import pytest
 
 from remove_nav.core import husky
 from remove_nav.core.costmap import CostmapBuilder, CostmapConfig
-from remove_nav.core.view import describe
+from remove_nav.core.view import describe, draw, DRAWING_SIDE, GOAL, OBSTACLE, ROBOT
 
 CONFIG = CostmapConfig()
 EDGE_M = 0.15
@@ -132,3 +132,44 @@ def test_a_stop_says_which_way_is_blocked_and_how_close():
 def test_a_layer_of_another_size_is_refused_by_name():
     with pytest.raises(ValueError, match=r'\(65, 65\) obstacle layer'):
         describe(np.zeros((10, 10)), CONFIG)
+
+
+def test_the_drawing_has_the_robot_in_the_middle_heading_up_left_on_the_left():
+    # Something ahead-left (a crate 1.0-1.4 m ahead, 0.3-1.2 m left) and, to the right, a wall
+    # leaving a gap between them.
+    builder = CostmapBuilder(CONFIG)
+    ranges, angle_min, increment = _scan(_box(1.0, 1.4, 0.3, 1.2)
+                                         + [((1.2, -0.8), (1.2, -3.0))])
+    builder.update(ranges, angle_min, increment, 0.1, 30.0, (0.0, 0.0, 0.0), (5.0, 0.0))
+    view = describe(builder.obstacle_layer, CONFIG)
+    assert len(view.gaps) == 1
+    lines = draw(builder.obstacle_layer, CONFIG, view, goal=(5.0, 0.0))
+    *rows, legend = lines
+    side = DRAWING_SIDE
+    assert len(rows) == side and all(len(row) == side for row in rows)
+    middle = side // 2
+    assert rows[middle][middle] == ROBOT and sum(row.count(ROBOT) for row in rows) == 1
+    step = 2 * 0.5 * CONFIG.size_cells * CONFIG.resolution / side
+
+    def at(x, y):
+        return int((0.5 * side * step - x) // step), int((0.5 * side * step - y) // step)
+
+    seen = [(r, c) for r, row in enumerate(rows) for c, ch in enumerate(row) if ch == OBSTACLE]
+    crate = [(r, c) for r, c in seen if c < middle]
+    assert crate and all(r < middle for r, c in crate)           # ahead (up) and left
+    near_face = at(1.0, 0.75)
+    assert any(abs(r - near_face[0]) <= 1 and abs(c - near_face[1]) <= 1 for r, c in crate)
+    assert not any(c < middle and r > middle for r, c in seen)    # nothing behind-left
+    # The gap's mark where describe() puts it.
+    gap = view.gaps[0]
+    x = gap.distance + husky.HALF_LENGTH
+    row, col = at(x, x * math.tan(math.radians(gap.bearing)))
+    assert rows[row][col] == '1' and sum(r.count('1') for r in rows) == 1
+    # The goal straight ahead, beyond the map: on the top edge above the robot.
+    assert rows[0][middle] == GOAL
+    assert 'goal 5.0 m, ahead' in legend and OBSTACLE in legend and ROBOT in legend
+    unknown = draw(builder.obstacle_layer, CONFIG, view, unknown_goal='no goal heard')
+    assert unknown[-1].endswith('no goal heard; 4.1 m across')
+    assert not any(GOAL in row for row in unknown[:-1])
+    with pytest.raises(ValueError, match='odd side'):
+        draw(builder.obstacle_layer, CONFIG, view, side=32)

@@ -21,6 +21,8 @@ count as one when the chassis could not pass between them anyway.
 - **ends**: where the view ends, ahead (from the bumper) and to either side;
 - **blocked** (an emergency stop, no progress): which way is blocked and how close, from the
   chassis.
+
+:func:`draw` draws the same view as text for a terminal (the operator console's ``view``).
 """
 
 import dataclasses
@@ -39,6 +41,14 @@ GAP_MARGIN = 0.1
 AHEAD, BEHIND, LEFT, RIGHT = 'ahead', 'behind', 'left', 'right'
 
 _MAX_SAID = 4     # obstacles and gaps the description names (the view holds all)
+
+DRAWING_SIDE = 33
+"""Characters on a side of :func:`draw`'s square (odd: the robot is the middle one)."""
+
+ROBOT, OBSTACLE, NEAR, FREE, GOAL = '^', '#', ':', '.', 'G'
+"""What :func:`draw` marks: the robot (heading up), what the laser saw, where the chassis's
+centre cannot go (within the inflation radius), free space, the goal or its direction; the
+gaps are numbered 1, 2, ... nearest first, as the description gives them."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -197,6 +207,75 @@ def describe(layer, config: CostmapConfig, blocked: Optional[str] = None,
     if blocked is not None and len(x):
         stop = _blocking(x, y, res, blocked, half_length, half_width + margin, half_width)
     return ViewDescription(tuple(obstacles), tuple(gaps), ends, min_gap, stop)
+
+
+def draw(layer, config: CostmapConfig, view: Optional[ViewDescription] = None,
+         goal: Optional[Tuple[float, float]] = None, side: int = DRAWING_SIDE,
+         half_length: float = husky.HALF_LENGTH,
+         unknown_goal: str = 'goal direction unknown') -> List[str]:
+    """
+    Draw an obstacle layer as text, the robot at the centre heading up.
+
+    Up is ``base_link`` +x (forward), left is +y; the square covers the whole map, each
+    character the cells whose centres fall in it. A character is :data:`OBSTACLE` where the
+    laser saw something (the layer eroded as :func:`describe` does), :data:`NEAR` where only
+    the inflation reaches, else :data:`FREE`; the middle one is :data:`ROBOT`. The gaps are
+    digits at their middles, the goal is :data:`GOAL` at its place or, beyond the map, on the
+    edge in its direction.
+
+    :param layer: ``(L, L)`` obstacle layer, as for :func:`describe`.
+    :param config: the cost map's layout and inflation radius.
+    :param view: the layer's description (its gaps are drawn); None: described here.
+    :param goal: ``(x, y)`` [m] of the goal in ``base_link``, or None when it is not known
+        (the legend says so).
+    :param side: characters on a side, odd.
+    :param half_length: ``base_link`` to the front bumper [m] (gap distances are from it).
+    :param unknown_goal: what the legend says without a goal (why it is not known).
+    :return: ``side`` rows of ``side`` characters, top (ahead) first, then a one-line legend.
+    :raises ValueError: for an even or too small ``side``, or a layer as :func:`describe`.
+    """
+    if side < 3 or side % 2 == 0:
+        raise ValueError(f'a drawing needs an odd side of at least 3 characters, got {side}')
+    if view is None:
+        view = describe(layer, config, half_length=half_length)
+    grown = np.asarray(layer) > 0
+    seen = _seen_cells(grown, config)
+    half_side = 0.5 * config.size_cells * config.resolution
+    step = 2.0 * half_side / side
+    xs, ys = cell_centres(config)
+
+    def char(x, y):
+        """Return the drawing's (row, col) of ``base_link`` ``(x, y)`` [m], clipped to it."""
+        row = int(np.clip(math.floor((half_side - x) / step), 0, side - 1))
+        col = int(np.clip(math.floor((half_side - y) / step), 0, side - 1))
+        return row, col
+
+    rows = np.clip(np.floor((half_side - xs) / step).astype(int), 0, side - 1)   # per col
+    cols = np.clip(np.floor((half_side - ys) / step).astype(int), 0, side - 1)   # per row
+    canvas = np.full((side, side), FREE, dtype='<U1')
+    for cells, mark in ((grown, NEAR), (seen, OBSTACLE)):
+        r, c = np.nonzero(cells)              # layer [row, col] = [+y, +x]
+        canvas[rows[c], cols[r]] = mark
+    for number, gap in enumerate(view.gaps[:9], start=1):
+        x = gap.distance + half_length
+        canvas[char(x, x * math.tan(math.radians(gap.bearing)))] = str(number)
+    if goal is None:
+        where = unknown_goal
+    else:
+        gx, gy = float(goal[0]), float(goal[1])
+        distance = math.hypot(gx, gy)
+        reach = max(abs(gx), abs(gy))
+        if reach > half_side:                 # onto the edge, in the goal's direction
+            gx, gy = gx * (half_side - 0.5 * step) / reach, gy * (half_side - 0.5 * step) / reach
+        canvas[char(gx, gy)] = GOAL
+        bearing = math.degrees(math.atan2(goal[1], goal[0]))
+        towards = 'ahead' if abs(bearing) < 3.0 else \
+            f'{abs(bearing):.0f} deg {"left" if bearing > 0 else "right"}'
+        where = f'{GOAL} goal {distance:.1f} m, {towards}'
+    canvas[side // 2, side // 2] = ROBOT
+    legend = (f'{ROBOT} me (heading up)  {OBSTACLE} seen  {NEAR} too close  {FREE} free  '
+              f'1.. gaps  {where}; {2 * half_side:.1f} m across')
+    return [''.join(row) for row in canvas] + [legend]
 
 
 def _seen_cells(grown, config: CostmapConfig) -> np.ndarray:

@@ -2,7 +2,10 @@
 ``operator_console`` (also ``remove-nav operator``): the person in the loop, at a terminal.
 
 Shows help requests, the robot's mode and the translator's feedback as they arrive, reads
-instructions line by line and publishes them on ``remove/instruction``. It is an ordinary ROS
+instructions line by line and publishes them on ``remove/instruction``. Under each help request
+it prints what the robot said it saw (the request's ``description``); typing ``view`` draws the
+robot's latest ``remove/costmap`` in the terminal (the robot at the centre heading up, the
+obstacles, the gaps and the goal's direction) and sends nothing to the robot. It is an ordinary ROS
 node, so it works from a laptop on the same ROS domain as the robot (same ``ROS_DOMAIN_ID``;
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``, the default, reaches the robot's network).
 
@@ -14,19 +17,22 @@ robot being answered: the one selected with ``@robot2`` (``@robot2 turn left 30 
 selects and answers at once), else the one waiting longest. ``list`` shows the view again.
 """
 
+import math
 import sys
 import threading
 import time
-from typing import Optional
+from typing import List, Optional
 
+from nav_msgs.msg import OccupancyGrid, Odometry
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
-from remove_nav import fleet as fleet_model
-from remove_nav.core import protocol
+from remove_nav import conversions, fleet as fleet_model
+from remove_nav.core import protocol, view as robot_view
+from remove_nav.core.language.grounding import View
 from remove_nav.core.protocol import Topic
-from remove_nav.nodes import Reasons
+from remove_nav.nodes import Readers, Reasons
 from std_msgs.msg import String
 
 
@@ -38,12 +44,46 @@ def render(kind: str, payload: dict) -> str:
             at = f' at ({float(where["x"]):.1f}, {float(where["y"]):.1f})' if where else ''
         except (KeyError, TypeError, ValueError):
             at = ''
-        return f'\n*** ROBOT ASKS FOR HELP{at}: {payload.get("message", "")}'
+        lines = [f'\n*** ROBOT ASKS FOR HELP{at}: {payload.get("message", "")}']
+        seen = description(payload)
+        if seen:
+            lines.append(f'    {seen}')
+        return '\n'.join(lines)
     if kind == 'feedback':
         status = payload.get('status', '?')
         return f'[{status}] {payload.get("message", "")}'
     stop = 'EMERGENCY STOP PRESSED; ' if payload.get('estop') else ''
     return f'({stop}robot is {payload.get("mode", "?")}: {payload.get("reason", "")})'
+
+
+def description(payload: dict) -> Optional[str]:
+    """
+    Return what a help request says the robot saw, for the line under it (None: nothing).
+
+    A ``remove/help_request/v2`` without a description says so; an older one says nothing.
+    """
+    text = payload.get('description')
+    if isinstance(text, str) and text.strip():
+        return text.strip()
+    if payload.get('schema') == protocol.HELP_REQUEST_SCHEMA:
+        return '(the request does not say what the robot sees)'
+    return None
+
+
+def goal_in_base(goal, pose) -> Optional[tuple]:
+    """
+    Return the goal ``(x, y)`` [m] in ``base_link``, or None when either is unknown.
+
+    :param goal: ``{'x', 'y'}`` in ``odom`` (``remove/state``'s ``goal``), or None.
+    :param pose: ``(x, y, yaw)`` [m, rad] of the robot in ``odom``, or None.
+    """
+    try:
+        gx, gy = float(goal['x']) - pose[0], float(goal['y']) - pose[1]
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+    except (KeyError, TypeError, ValueError, IndexError):
+        return None
+    x, y = c * gx + s * gy, -s * gx + c * gy
+    return (x, y) if math.isfinite(x) and math.isfinite(y) else None
 
 
 class OperatorConsoleNode(Node):
@@ -59,23 +99,57 @@ class OperatorConsoleNode(Node):
                                 ('feedback', Topic.FEEDBACK, 10), ('state', Topic.STATE, latched)):
             self.create_subscription(String, name, self.reasons.guard(
                 kind, f'{kind} message', lambda m, kind=kind: self._show(kind, m)), qos)
+        self.readers = Readers(self)
+        self._costmap = self.readers.latest(OccupancyGrid, Topic.COSTMAP, 1)
+        self._odom = self.readers.latest(Odometry, Topic.ODOM, 10, conversions.stamped_pose)
+        self._goal = None               # remove/state's goal, in odom
 
     def _show(self, kind, msg):
         payload = protocol.decode_or_none(msg.data)
         if payload is None:
             self.get_logger().warn(f'unreadable {kind} message: {str(msg.data)[:80]!r}')
             return
+        if kind == 'state':
+            self._goal = payload.get('goal') if isinstance(payload.get('goal'), dict) else None
         if kind == 'help' and payload.get('republished'):
             return
-        print(render(kind, payload), file=self.out, flush=True)
+        text = render(kind, payload)
+        if kind == 'help':
+            text += '\n    (type "view" to see the robot\'s cost map)'
+        print(text, file=self.out, flush=True)
+
+    def view(self) -> List[str]:
+        """Return the drawing of the robot's latest cost map, or why there is none."""
+        topic = self.resolve_topic_name(Topic.COSTMAP)
+        msg = self._costmap.get()
+        if msg is None:
+            return [f"(no cost map yet: waiting for {topic}; is the robot's costmap_builder "
+                    'running, on this ROS_DOMAIN_ID and namespace?)']
+        info = msg.info
+        try:
+            seen = View.from_occupancy(msg.data, info.width, info.height, info.resolution)
+        except ValueError as exc:
+            return [f'(cannot draw {topic}: {exc})']
+        odom = self._odom.get()
+        goal = goal_in_base(self._goal, odom[0] if odom is not None else None)
+        unknown = 'goal direction unknown (' + (
+            'no goal on remove/state' if self._goal is None else
+            f'no pose on {self.resolve_topic_name(Topic.ODOM)}') + ')'
+        described = robot_view.describe(seen.obstacle, seen.config)
+        return robot_view.draw(seen.obstacle, seen.config, described, goal=goal,
+                               unknown_goal=unknown) + [described.description]
 
     def say(self, text: str, wait_s: float = 3.0):
         """
         Publish an instruction to the robot's language node.
 
         First wait (up to ``wait_s``) for the robot's language node to be matched, so a line
-        typed right after start-up is not lost to DDS discovery.
+        typed right after start-up is not lost to DDS discovery. ``view`` is not sent: it
+        draws the robot's cost map here.
         """
+        if text.strip().lower() == 'view':
+            print('\n'.join(self.view()), file=self.out, flush=True)
+            return
         deadline = time.monotonic() + wait_s
         while self.pub.get_subscription_count() == 0 and time.monotonic() < deadline:
             time.sleep(0.05)
@@ -83,6 +157,10 @@ class OperatorConsoleNode(Node):
             print('(nobody is listening on remove/instruction: is language_feedback running, '
                   'on this ROS_DOMAIN_ID and namespace?)', file=self.out, flush=True)
         self.pub.publish(String(data=text))
+
+    def destroy_node(self):
+        self.readers.destroy()
+        super().destroy_node()
 
 
 class FleetConsoleNode(Node):
@@ -143,7 +221,9 @@ class FleetConsoleNode(Node):
         with self._lock:
             if kind == 'help':
                 if self.fleet.on_help(ns, payload, self.now()) is not None:
-                    print(f'\n*** {name} ASKS FOR HELP: {payload.get("message", "")}',
+                    seen = description(payload)
+                    print(f'\n*** {name} ASKS FOR HELP: {payload.get("message", "")}'
+                          + (f'\n    {name} sees: {seen}' if seen else ''),
                           file=self.out, flush=True)
             elif kind == 'state':
                 self.fleet.on_state(ns, payload)
