@@ -103,9 +103,11 @@ def test_answers_cmd_vel_and_stops_on_timeout(sim_graph):
     assert moving, 'the simulated base never reached the commanded 0.5 m/s'
     assert probe.odoms[-1].pose.pose.position.x > x0
     # Stop sending: within the 0.5 s command timeout (sim time) the base holds zero velocity.
-    t_last = probe.sim_time
     assert spin_until(executor, lambda: probe.odoms[-1].twist.twist.linear.x == 0.0)
     stopped_at = conversions.to_seconds(probe.odoms[-1].header.stamp)
+    # From the sim time the last command arrived at: the probe's own clock lags it on a busy
+    # machine (from the probe's, 1.18 s against this 1.1 s bound with two test runs on 2 cores).
+    t_last = sim._cmd_time
     assert stopped_at - t_last < 0.5 + 0.5 / 1.0 + 0.1   # timeout + deceleration at 1 m/s^2
     x_stop = probe.odoms[-1].pose.pose.position.x
     spin_until(executor, lambda: probe.sim_time > stopped_at + 1.0)

@@ -50,6 +50,11 @@ def main(argv=None) -> int:
             executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except rclpy._rclpy_pybind11.RCLError:
+        # Ctrl-C shut the context down while the executor was building its wait set (a busy
+        # machine: "the given context is not valid"); anything else is a real error.
+        if rclpy.ok():
+            raise
     finally:
         rclpy.try_shutdown()
     return 0
