@@ -46,12 +46,18 @@ def test_typed_instructions_reach_the_robot_and_help_requests_reach_the_operator
             with executor_with(context, robot) as executor:
                 # Discovery between processes takes a moment: publish until the console shows it.
                 deadline = time.monotonic() + 20.0
-                request = {'schema': 'remove/help_request/v2', 'message': 'Help me past this'}
+                request = {'schema': 'remove/help_request/v2', 'message': 'Help me past this',
+                           'stamp': 5.0}
                 while time.monotonic() < deadline and (
                         help_pub.get_subscription_count() == 0
                         or robot.count_publishers('remove/instruction') == 0):
                     executor.spin_once(timeout_sec=0.1)
                 help_pub.publish(String(data=json.dumps(request)))
+                # Its repetitions while it waits are not shown again; a request the console
+                # first hears as a repetition (it started after the robot asked) is.
+                help_pub.publish(String(data=json.dumps(protocol.republished(request))))
+                late = dict(request, stamp=8.0, message='Asked before you came')
+                help_pub.publish(String(data=json.dumps(protocol.republished(late))))
                 console.stdin.write('go forward 2 m\n')
                 console.stdin.flush()
                 assert spin_until(executor, lambda: heard, timeout_s=20.0)
@@ -64,6 +70,8 @@ def test_typed_instructions_reach_the_robot_and_help_requests_reach_the_operator
             if console.poll() is None:
                 console.kill()
         assert 'ROBOT ASKS FOR HELP: Help me past this' in out, out
+        assert out.count('Help me past this') == 1, out
+        assert 'ROBOT ASKS FOR HELP: Asked before you came' in out, out
     assert 'the request does not say what the robot sees' in out, out
 
 

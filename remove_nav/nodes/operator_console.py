@@ -103,6 +103,7 @@ class OperatorConsoleNode(Node):
         self._costmap = self.readers.latest(OccupancyGrid, Topic.COSTMAP, 1)
         self._odom = self.readers.latest(Odometry, Topic.ODOM, 10, conversions.stamped_pose)
         self._goal = None               # remove/state's goal, in odom
+        self._shown_help = None         # the stamp of the last request shown
 
     def _show(self, kind, msg):
         payload = protocol.decode_or_none(msg.data)
@@ -111,8 +112,12 @@ class OperatorConsoleNode(Node):
             return
         if kind == 'state':
             self._goal = payload.get('goal') if isinstance(payload.get('goal'), dict) else None
-        if kind == 'help' and payload.get('republished'):
-            return
+        if kind == 'help':
+            # The robot repeats a waiting request every few seconds (``republished``): shown
+            # once, but shown to a console that started after the robot asked.
+            if payload.get('republished') and payload.get('stamp') == self._shown_help:
+                return
+            self._shown_help = payload.get('stamp')
         text = render(kind, payload)
         if kind == 'help':
             text += '\n    (type "view" to see the robot\'s cost map)'
