@@ -50,9 +50,10 @@ def main(argv=None) -> int:
             executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except rclpy._rclpy_pybind11.RCLError:
-        # Ctrl-C shut the context down while the executor was building its wait set (a busy
-        # machine: "the given context is not valid"); anything else is a real error.
+    except Exception:
+        # Ctrl-C shuts the context down while the executor is mid-step: building its wait set
+        # raised RCLError "the given context is not valid", taking a message a pybind11
+        # RuntimeError. After the shutdown that is the stop; while the context is up, an error.
         if rclpy.ok():
             raise
     finally:
