@@ -37,6 +37,7 @@
     diagnostics_topic: diagnostics  # relative: <namespace>/diagnostics (Clearpath's aggregator)
     scenario: scenario2          # the same scenario and seed as husky_sim
     seed: 0
+    knows: scripted              # scripted: the ground truth; described: only what requests say
     reply_delay_s: 1.0           # sim time it takes to answer [s]
     platform_wait_s: 1.0         # refuses beside a robot's odom/scan (only husky_sim's) [s]
 

@@ -13,6 +13,7 @@ from geometry_msgs.msg import PoseStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
 from remove_nav.core import protocol
+from remove_nav.core.language.grounding import View
 from remove_nav.core.transport import quaternion_to_yaw, seconds_to_stamp, yaw_to_quaternion
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
@@ -196,6 +197,17 @@ def occupancy_grid_array(msg: OccupancyGrid) -> np.ndarray:
         raise ValueError(f'OccupancyGrid has {data.size} cells but info says '
                          f'{msg.info.width} x {msg.info.height}')
     return data.reshape(msg.info.height, msg.info.width)
+
+
+def costmap_view(msg: OccupancyGrid):
+    """
+    Return the robot's view in a ``remove/costmap`` message: its obstacle layer and layout.
+
+    :return: a :class:`~remove_nav.core.language.grounding.View`.
+    :raises ValueError: for a grid that is not such a cost map (its shape, its values).
+    """
+    info = msg.info
+    return View.from_occupancy(msg.data, info.width, info.height, info.resolution)
 
 
 # --- JSON on String topics -----------------------------------------------------------------

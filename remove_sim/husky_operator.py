@@ -36,6 +36,32 @@ def _round(value, step):
     return step * round(value / step)
 
 
+def goal_seeker(start, heading: float, goal, dt: float = 0.1, steps: int = 300):
+    """
+    Yield ``(x, y, travelled, done)`` along the way a goal seeker drives from ``start``.
+
+    Driven as the policy drives: from rest facing ``heading`` [rad], it turns toward ``goal`` at
+    the rates of the Husky's actions, under its accelerations, for ``steps`` periods of ``dt``
+    [s] at most; ``done`` (the last point) when it has driven ``HORIZON`` or is at the goal.
+    """
+    gx, gy = goal
+    (x, y), h = start, heading
+    v = omega = travelled = 0.0
+    for _ in range(steps):
+        if travelled >= HORIZON or math.hypot(gx - x, gy - y) < 0.5:
+            yield x, y, travelled, True
+            return
+        yield x, y, travelled, False
+        bearing = math.atan2(gy - y, gx - x)
+        error = math.atan2(math.sin(bearing - h), math.cos(bearing - h))
+        target_omega = max(-0.5, min(0.5, error))
+        target_v = 0.8 if abs(error) < 0.2 else 0.6 if abs(error) < 1.0 else 0.0
+        v += max(-dt, min(dt, target_v - v))
+        omega += max(-dt, min(dt, target_omega - omega))
+        x, y, h = x + v * dt * math.cos(h), y + v * dt * math.sin(h), h + omega * dt
+        travelled += v * dt
+
+
 class ReplySchedule:
     """
     When the simulated person answers: ``delay_s`` after hearing a request, each request once.
@@ -68,6 +94,41 @@ class ReplySchedule:
             return False
         self._due = None
         return True
+
+
+class Phrases:
+    """
+    How the simulated person puts things: varied wording, seeded, rounded as people round.
+
+    :param seed: for the choice of wording.
+    """
+
+    def __init__(self, seed: int = 0):
+        self.rng = np.random.default_rng(seed)
+
+    def say(self, *options) -> str:
+        """Return one of ``options``."""
+        return options[int(self.rng.integers(len(options)))]
+
+    def turn(self, degrees: float) -> str:
+        """Return a turn by ``degrees`` (+ = left) in words, rounded; '' for under 2 degrees."""
+        degrees = _round(degrees, 5 if abs(degrees) > 20 else 1)
+        if abs(degrees) < 2:
+            return ''
+        side = 'left' if degrees > 0 else 'right'
+        return self.say(f'turn {side} {abs(degrees):.0f} degrees',
+                        f'rotate {abs(degrees):.0f} degrees to the {side}',
+                        f'turn {abs(degrees):.0f} degrees {side}')
+
+    @staticmethod
+    def metres(d: float) -> float:
+        """Return a drive of ``d`` metres as said: to half a metre, 0.5 to ``MAX_TOLD``."""
+        return max(0.5, min(MAX_TOLD, _round(d, 0.5)))
+
+    @staticmethod
+    def then(turn: str, go: str) -> str:
+        """Return a turn (maybe none) and then a drive, in one instruction."""
+        return f'{turn}, then {go}' if turn else go
 
 
 @dataclasses.dataclass
@@ -105,11 +166,8 @@ class ScriptedOperator:
             raise ValueError(f'phrasing must be one of {self.PHRASINGS}, got {phrasing!r}')
         self.obstacles = tuple(obstacles)
         self.goal = (float(goal[0]), float(goal[1]))
-        self.rng = np.random.default_rng(seed)
+        self.phrases = Phrases(seed)
         self.phrasing = phrasing
-
-    def _say(self, *options):
-        return options[int(self.rng.integers(len(options)))]
 
     def _blocked(self, a, b, clearance=ROBOT_CLEARANCE, solid_only=True) -> Optional[Obstacle]:
         """
@@ -141,37 +199,25 @@ class ScriptedOperator:
                     return ob, s
         return None, length
 
-    def _turn_words(self, degrees):
-        degrees = _round(degrees, 5 if abs(degrees) > 20 else 1)
-        if abs(degrees) < 2:
-            return ''
-        side = 'left' if degrees > 0 else 'right'
-        return self._say(f'turn {side} {abs(degrees):.0f} degrees',
-                         f'rotate {abs(degrees):.0f} degrees to the {side}',
-                         f'turn {abs(degrees):.0f} degrees {side}')
-
-    @staticmethod
-    def _metres(d):
-        return max(0.5, min(MAX_TOLD, _round(d, 0.5)))
-
-    def _then(self, turn, go):
-        return f'{turn}, then {go}' if turn else go
+    def reply(self, request: dict, pose) -> Answer:
+        """Answer a help request from a robot at ``pose``: from ground truth, the pose only."""
+        return self.answer(pose)
 
     def answer(self, pose) -> Answer:
         """Give the instruction for a robot at ``pose`` ``(x, y, yaw)`` [m, m, rad] that asked."""
         x, y, yaw = pose
         gx, gy = self.goal
         to_goal = math.degrees(math.atan2(gy - y, gx - x) - yaw)
-        face_goal = self._turn_words(_wrap_deg(to_goal))
+        face_goal = self.phrases.turn(_wrap_deg(to_goal))
         obstacle, distance = self._first_in_way(pose)
         name = (obstacle.name or obstacle.shape).replace('_', ' ') if obstacle else ''
         if obstacle is None or distance > HORIZON:
-            metres = self._metres(min(distance - 1.5, MAX_TOLD) if obstacle is not None
-                                  else distance)
-            go = self._say(f'go straight ahead {metres:g} meters',
-                           f'carry on straight ahead, {metres:g} m',
-                           f'keep going forward about {metres:g} meters')
-            return Answer(self._then(face_goal, go), 'clear', name, metres)
+            metres = self.phrases.metres(min(distance - 1.5, MAX_TOLD) if obstacle is not None
+                                         else distance)
+            go = self.phrases.say(f'go straight ahead {metres:g} meters',
+                                  f'carry on straight ahead, {metres:g} m',
+                                  f'keep going forward about {metres:g} meters')
+            return Answer(self.phrases.then(face_goal, go), 'clear', name, metres)
         answer = self._through(pose, name) if not obstacle.solid else \
             self._around(pose, obstacle, name)
         return self._grounded(answer, pose, obstacle) if self.phrasing == 'grounded' else answer
@@ -182,9 +228,9 @@ class ScriptedOperator:
         if answer.case == 'through':
             # Facing a way through first when the metric answer turns.
             turn, _, _ = answer.text.rpartition(', then ')
-            go = self._say('drive through it', f"it's just a {name}, drive through it",
-                           f'push through the {name}', f'go through the {name}, it is soft')
-            return dataclasses.replace(answer, text=self._then(turn, go), told_m=0.0,
+            go = self.phrases.say('drive through it', f"it's just a {name}, drive through it",
+                                  f'push through the {name}', f'go through the {name}, it is soft')
+            return dataclasses.replace(answer, text=self.phrases.then(turn, go), told_m=0.0,
                                        fallback=answer.text)
         if answer.case != 'around':
             return answer
@@ -194,8 +240,9 @@ class ScriptedOperator:
         side = 'left' if answer.turn_deg > 0 else 'right' if answer.turn_deg < 0 else \
             'left' if math.sin(bearing) < 0 else 'right'
         other = 'right' if side == 'left' else 'left'
-        text = self._say(f'go around the {name} on the {side}', f'pass it on the {side}',
-                         f'keep the {name} on your {other}', f'go past the {name} on the {side}')
+        text = self.phrases.say(f'go around the {name} on the {side}', f'pass it on the {side}',
+                                f'keep the {name} on your {other}',
+                                f'go past the {name} on the {side}')
         return dataclasses.replace(answer, text=text, told_m=0.0, fallback=answer.text)
 
     def _through(self, pose, name) -> Answer:
@@ -208,11 +255,11 @@ class ScriptedOperator:
             if self._blocked((x, y), end) is None:
                 heading += offset
                 break
-        turn = self._turn_words(_wrap_deg(math.degrees(heading - yaw)))
-        go = self._say(f'go straight through the {name}, about {MAX_TOLD:g} meters',
-                       f'drive through the {name}, {MAX_TOLD:g} m',
-                       f'push through the {name} for {MAX_TOLD:g} meters')
-        return Answer(self._then(turn, go), 'through', name, MAX_TOLD)
+        turn = self.phrases.turn(_wrap_deg(math.degrees(heading - yaw)))
+        go = self.phrases.say(f'go straight through the {name}, about {MAX_TOLD:g} meters',
+                              f'drive through the {name}, {MAX_TOLD:g} m',
+                              f'push through the {name} for {MAX_TOLD:g} meters')
+        return Answer(self.phrases.then(turn, go), 'through', name, MAX_TOLD)
 
     def _around(self, pose, obstacle, name) -> Answer:
         """
@@ -238,12 +285,12 @@ class ScriptedOperator:
                 if best is None or key < best[0]:
                     best = (key, degrees, d)
         if best is None:
-            return Answer(self._say('back up 1 m', 'reverse 1 meter'), 'turn', name, 1.0)
+            return Answer(self.phrases.say('back up 1 m', 'reverse 1 meter'), 'turn', name, 1.0)
         (clear, _, _), degrees, d = best
-        go = self._say(f'go forward {d:g} m', f'drive {d:g} meters forward',
-                       f'go ahead {d:g} m')
+        go = self.phrases.say(f'go forward {d:g} m', f'drive {d:g} meters forward',
+                              f'go ahead {d:g} m')
         case = 'around' if -clear >= HORIZON else 'turn'
-        return Answer(self._then(self._turn_words(float(degrees)), go), case, name, d,
+        return Answer(self.phrases.then(self.phrases.turn(float(degrees)), go), case, name, d,
                       float(degrees))
 
     def _clear_way(self, start, heading):
@@ -255,25 +302,13 @@ class ScriptedOperator:
         a goal seeker that turns toward the goal at the rates of its actions, under the
         Husky's accelerations.
         """
-        gx, gy = self.goal
-        (x, y), h = start, heading
-        v = omega = travelled = 0.0
-        room = math.inf
-        dt = 0.1
-        for _ in range(300):            # 30 s of driving at most
-            if travelled >= HORIZON or math.hypot(gx - x, gy - y) < 0.5:
+        room, travelled = math.inf, 0.0
+        for x, y, travelled, done in goal_seeker(start, heading, self.goal):
+            if done:
                 return HORIZON, room
             here = min((ob.distance_to(x, y) for ob in self.obstacles if ob.solid),
                        default=math.inf)
             if here < PASS_CLEARANCE:
                 return travelled, here
             room = min(room, here)
-            bearing = math.atan2(gy - y, gx - x)
-            error = math.atan2(math.sin(bearing - h), math.cos(bearing - h))
-            target_omega = max(-0.5, min(0.5, error))
-            target_v = 0.8 if abs(error) < 0.2 else 0.6 if abs(error) < 1.0 else 0.0
-            v += max(-dt, min(dt, target_v - v))
-            omega += max(-dt, min(dt, target_omega - omega))
-            x, y, h = x + v * dt * math.cos(h), y + v * dt * math.sin(h), h + omega * dt
-            travelled += v * dt
         return travelled, room

@@ -24,6 +24,7 @@ from remove_nav.graph import refuse_beside_a_platform
 from remove_nav.nodes import Diagnostics, diagnostics_setting, OK, Reasons, run_node
 from remove_nav.params import declare_settings
 from remove_sim.husky_operator import REPLY_DELAY_S, ReplySchedule, ScriptedOperator
+from remove_sim.operators import make_operator, OPERATORS
 from remove_sim.scenario import load_scenario
 from remove_sim.world import HuskyConfig, HuskyWorld
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -290,6 +291,10 @@ class OperatorNodeConfig(Settings):
                             'husky_sim).', read_only=True)
     seed: int = setting(0, 'Scenario seed (the same as husky_sim) and phrasing seed.', low=0,
                         read_only=True)
+    knows: str = setting('scripted', "What the person knows: scripted (the scenario's ground "
+                         'truth, as if standing beside the robot) or described (only what each '
+                         'help request says the robot sees, and its own earlier answers).',
+                         choices=OPERATORS, read_only=True)
     reply_delay_s: float = setting(REPLY_DELAY_S, 'Time it takes to answer, in sim time [s].',
                                    low=0.0, high=60.0)
     platform_wait_s: float = setting(
@@ -301,10 +306,12 @@ class OperatorNodeConfig(Settings):
 
 class ScriptedOperatorNode(Node):
     """
-    Answers help requests in words on ``remove/instruction``, from the scenario's ground truth.
+    Answers help requests in words on ``remove/instruction``.
 
-    The logic is :class:`remove_sim.husky_operator.ScriptedOperator`; this node only waits for a
-    request, looks up the robot's pose (from the request, else odometry) and speaks.
+    From the scenario's ground truth (:class:`remove_sim.husky_operator.ScriptedOperator`), or
+    with ``knows: described`` from what the request says the robot sees
+    (:class:`remove_sim.described_operator.DescribedOperator`); this node only waits for a
+    request, looks up the robot's pose (odometry) and speaks.
     """
 
     def __init__(self, **kwargs):
@@ -313,8 +320,9 @@ class ScriptedOperatorNode(Node):
         # It answers from the simulator's ground truth: beside a real robot, never.
         refuse_beside_a_platform(self, allowed=('husky_sim',), wait_s=self.config.platform_wait_s)
         scenario = load_scenario(self.config.scenario).sample(self.config.seed)
-        self.operator = ScriptedOperator(scenario.obstacles, (scenario.goal.x, scenario.goal.y),
-                                         seed=self.config.seed)
+        self.operator = make_operator(self.config.knows, scenario.obstacles,
+                                      (scenario.goal.x, scenario.goal.y), seed=self.config.seed)
+        self._request = None
         self.answers = []
         self.schedule = ReplySchedule(self.config.reply_delay_s)
         self._pose = None
@@ -340,13 +348,14 @@ class ScriptedOperatorNode(Node):
         except ValueError as exc:
             self.get_logger().warn(f'help request ignored: {exc}')
             return
-        self.schedule.hear(request, self.get_clock().now().nanoseconds * 1e-9)
+        if self.schedule.hear(request, self.get_clock().now().nanoseconds * 1e-9):
+            self._request = request
 
     def _on_timer(self):
         if self._pose is None or not self.schedule.due(
                 self.get_clock().now().nanoseconds * 1e-9):
             return
-        answer = self.operator.answer(self._pose)
+        answer = self.operator.reply(self._request or {}, self._pose)
         self.answers.append(answer)
         self.get_logger().info(f'operator says: {answer.text!r}')
         self.pub.publish(String(data=answer.text))

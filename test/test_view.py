@@ -173,3 +173,21 @@ def test_the_drawing_has_the_robot_in_the_middle_heading_up_left_on_the_left():
     assert not any(GOAL in row for row in unknown[:-1])
     with pytest.raises(ValueError, match='odd side'):
         draw(builder.obstacle_layer, CONFIG, view, side=32)
+
+
+def test_the_view_says_where_the_goal_is_from_the_robot():
+    from remove_nav.core.view import in_base_link
+
+    # The robot at (2, 1) facing +y (left of odom's x): a goal at (2, 5) is 4 m straight ahead,
+    # one at (0, 1) 2 m to its left.
+    assert in_base_link((2.0, 5.0), (2.0, 1.0, math.pi / 2)) == pytest.approx((4.0, 0.0))
+    assert in_base_link((0.0, 1.0), (2.0, 1.0, math.pi / 2)) == pytest.approx((0.0, 2.0))
+    builder = CostmapBuilder(CONFIG)
+    ranges, angle_min, increment = _scan(_box(1.5, 2.0, -0.3, 0.3))
+    builder.update(ranges, angle_min, increment, 0.1, 30.0, (0.0, 0.0, 0.0), (5.0, 0.0))
+    view = describe(builder.obstacle_layer, CONFIG, goal=(3.0, -3.0))
+    assert view.payload()['goal'] == {'distance': pytest.approx(4.24, abs=0.01),
+                                      'bearing': pytest.approx(-45.0)}
+    assert view.description.endswith('My goal is 4.2 m away, 45 degrees to the right.')
+    assert describe(builder.obstacle_layer, CONFIG).payload()['goal'] is None
+    assert 'goal' not in describe(builder.obstacle_layer, CONFIG).description

@@ -75,6 +75,7 @@ class Task:
     ros: bool = False
     phrasing: str = 'metric'
     params: Optional[str] = None
+    operator: str = 'scripted'
 
 
 # --- one trial (runs in a worker process) -----------------------------------------------------
@@ -176,7 +177,7 @@ def run_trial(task: Task) -> dict:
             result = run_episode(world, parts['policy'], parts['monitor'],
                                  parts['translator'] if answered else None, seed=task.seed,
                                  config=config, give_up_s=task.give_up_s,
-                                 phrasing=task.phrasing)
+                                 phrasing=task.phrasing, operator=task.operator)
         obstacles = world.scenario.obstacles
         helps = []
         for h in result.helps:
@@ -211,7 +212,7 @@ def run_ros_trial(task: Task, wall_limit_s: float = 600.0) -> dict:
     rclpy.init(args=ros_args(DEFAULT_PARAMS), context=context)
     try:
         nodes = build_nodes(context=context, scenario=task.scenario, seed=task.seed,
-                            operator='scripted' if task.method == 'remove' else 'none',
+                            operator=task.operator if task.method == 'remove' else 'none',
                             driven=True, llm=False,
                             planner='dwa' if task.method == 'dwa' else 'remove')
         observer = follow_run(context)
@@ -528,6 +529,10 @@ def _parser():
                    help="the scripted operator's words at an obstacle: turns and metres, or "
                         "grounded ('go around the crate on the left', 'drive through it', the "
                         "distances worked out from the robot's cost map; in-process only)")
+    p.add_argument('--operator', choices=('scripted', 'described'), default='scripted',
+                   help='who answers: the scripted person who sees the world (ground truth), '
+                        'or one who knows only what each help request says the robot sees '
+                        '(its description) and what it answered before')
     p.add_argument('--params-file', metavar='YAML',
                    help='the policy (policy.model_path), monitor and loop settings of this '
                         'parameter file, e.g. the one remove-nav adapt writes (in-process '
@@ -547,6 +552,8 @@ def _check(args, parser):
         parser.error(f'--free-distance must be >= 0, got {args.free_distance}')
     if args.ros and args.params_file:
         parser.error('--params-file runs in-process only (with --ros, give the nodes the file)')
+    if args.operator == 'described' and args.phrasing != 'metric':
+        parser.error('--operator described speaks in turns and metres (no --phrasing grounded)')
     if args.ros and args.phrasing != 'metric':
         parser.error("--phrasing grounded runs in-process only (the simulator node's "
                      'operator speaks in turns and metres)')
@@ -591,7 +598,7 @@ def run(argv=None) -> dict:
     scenarios, methods = _check(args, parser)
     started = time.monotonic()
     tasks = [Task(s, m, args.seed + i, args.give_up, keep_path=True, ros=args.ros,
-                  phrasing=args.phrasing, params=args.params_file)
+                  phrasing=args.phrasing, params=args.params_file, operator=args.operator)
              for s in scenarios for m in methods for i in range(args.trials)]
     # One ROS graph at a time: two in parallel on one domain would hear each other.
     jobs = 1 if args.ros else args.jobs
@@ -614,7 +621,8 @@ def run(argv=None) -> dict:
                     bool(r['helps']) and not (r['collided'] and r['helps'][0]['time'] >= r['time'])
                     for r in rs) / len(rs)
     report = {'scenarios': cells, 'trials': args.trials, 'seed': args.seed,
-              'paper': PAPER, 'false_help_per_100m': None, 'phrasing': args.phrasing}
+              'paper': PAPER, 'false_help_per_100m': None, 'phrasing': args.phrasing,
+              'operator': args.operator}
     if free is not None:
         if args.free_scenario is not None:
             free['scenario'] = args.free_scenario

@@ -40,7 +40,8 @@ def run(scenario='scenario2', seed=0, operator='scripted', out=None, gui=False,
     rclpy.init(args=ros_args(DEFAULT_PARAMS), context=context)
     try:
         nodes = build_nodes(context=context, scenario=scenario, seed=seed,
-                            operator='scripted' if operator == 'scripted' else 'none',
+                            operator=operator if operator in ('scripted', 'described') else
+                            'none',
                             driven=True, gui=gui, llm=llm)
         sim = nodes[0]
         observer = follow_run(context)
@@ -285,9 +286,12 @@ def main(argv=None) -> int:
     parser.add_argument('--scenario', default='scenario2',
                         help=f'scenario (default scenario2, the cloth-covered table; shipped: '
                              f'{", ".join(list_scenarios())})')
-    parser.add_argument('--operator', choices=['scripted', 'tty', 'none'], default='scripted',
-                        help='who answers help requests: the scripted operator, you at this '
-                             'terminal, or nobody (the robot waits)')
+    parser.add_argument('--operator', choices=['scripted', 'described', 'tty', 'none'],
+                        default='scripted',
+                        help='who answers help requests: the scripted operator (who sees the '
+                             'world), the described one (who knows only what each request '
+                             'says the robot sees), you at this terminal, or nobody (the '
+                             'robot waits)')
     parser.add_argument('--seed', type=int, default=0, help='scenario seed (default 0)')
     parser.add_argument('--out', metavar='DIR', help='run folder (default runs/demo-...)')
     parser.add_argument('--gui', action='store_true', help='show the PyBullet GUI')

@@ -26,9 +26,10 @@ def main(argv=None) -> int:
                         help='no simulator: scan, odom and goal_pose come from a robot or bag')
     parser.add_argument('--scenario', help='simulator scenario (default: from the params file)')
     parser.add_argument('--seed', type=int, help='scenario seed')
-    parser.add_argument('--operator', choices=['scripted', 'none'], default='none',
-                        help='scripted: the simulated person answers help requests (default '
-                             'none: answer with remove-nav operator)')
+    parser.add_argument('--operator', choices=['scripted', 'described', 'none'], default='none',
+                        help='scripted: the simulated person answers help requests from what '
+                             'it sees of the world; described: from what each request says '
+                             'the robot sees (default none: answer with remove-nav operator)')
     parser.add_argument('--gui', action='store_true', help='show the PyBullet GUI')
     parser.add_argument('--threads', type=int, default=1, metavar='N',
                         help='executor threads (default 1, the SingleThreadedExecutor: on 2 '

@@ -39,7 +39,7 @@ from remove_nav.core.protocol import (EMERGENCY_STOP, Mode, NO_PROGRESS, ORIGIN_
                                       UNCERTAINTY_ROSE)
 from remove_nav.core.safety import obstacle_in_path, ProgressWatch, velocity_limit
 from remove_nav.core.settings import setting, Settings
-from remove_nav.core.view import AHEAD, BEHIND, describe
+from remove_nav.core.view import AHEAD, BEHIND, describe, in_base_link
 
 
 CONTROL_HZ = 20.0
@@ -234,17 +234,20 @@ class HuskyEmbodiment:
                     f'{"ahead" if v > 0 else "behind"}. Tell me how to get past it.')
         return ''
 
-    def describe(self, obstacles, way: Optional[str] = None):
+    def describe(self, obstacles, way: Optional[str] = None, pose=None, goal=None):
         """
         Describe the view of an obstacle layer for a help request (None: no layer).
 
         :param way: for a stop, the way the robot was going (``ahead``, ``behind``).
+        :param pose: ``(x, y, yaw)`` of the robot in ``odom``, with ``goal`` ``(x, y)`` there:
+            the description says where the goal is; None for either: it does not.
         """
         if obstacles is None:
             return None
         cfg = self.config
+        where = in_base_link(goal, pose) if goal is not None and pose is not None else None
         return describe(obstacles, self.costmap, way, cfg.body_half_length,
-                        cfg.body_half_width)
+                        cfg.body_half_width, goal=where)
 
     def clamp(self, command):
         return velocity_limit(command[0], command[1], self.config.max_linear_speed,
@@ -462,7 +465,8 @@ class RemoveLoop:
                 return self._ask(t, pose, EMERGENCY_STOP,
                                  why.replace('I stopped:', 'I stopped carrying out your steps:'),
                                  'emergency stop: obstacle in the way of the steps',
-                                 seen=body.describe(obstacles, _way(command)))
+                                 seen=body.describe(obstacles, _way(command), pose,
+                                                    self.goal))
         if result.finished:
             self.help = None
             self._set(Mode.NAVIGATING if self.goal is not None else Mode.IDLE,
@@ -486,7 +490,7 @@ class RemoveLoop:
             return self._ask(t, pose, NO_PROGRESS, (
                 f'I have not got closer to the goal in {cfg.progress_timeout_s:g} s. Tell me '
                 'which way to go.'), 'no progress toward the goal',
-                seen=body.describe(obstacles, AHEAD))
+                seen=body.describe(obstacles, AHEAD, pose, self.goal))
         # What the person helped with is known, and what is out of the way does not matter:
         # neither is the policy's to see. The stop sees all but what the person had the robot
         # drive through.
@@ -499,7 +503,8 @@ class RemoveLoop:
         why = body.blocked(for_stop, decision.command)
         if why:
             return self._ask(t, pose, EMERGENCY_STOP, why, 'emergency stop: obstacle in the '
-                             'path', decision, body.describe(obstacles, _way(decision.command)))
+                             'path', decision, body.describe(obstacles, _way(decision.command),
+                                                             pose, self.goal))
         return self._tick(t, body.clamp(decision.command), decision=decision,
                           policy_output=decision)
 
@@ -634,7 +639,8 @@ class ControlPeriod:
             request_pose = pose
         update = self.monitor.update(out.epistemic, t,
                                      None if request_pose is NO_POSE else request_pose,
-                                     lambda: self.loop.body.describe(obstacles))
+                                     lambda: self.loop.body.describe(obstacles, None, pose,
+                                                                     self.loop.goal))
         if update is None or update.request is None or not may_ask:
             return Period(tick, update, tick.help)
         transition = self.loop.on_help_request(update.request, t)

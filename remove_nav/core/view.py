@@ -20,7 +20,9 @@ count as one when the chassis could not pass between them anyway.
   ``base_link``, its width, and how far its middle is from the bumper;
 - **ends**: where the view ends, ahead (from the bumper) and to either side;
 - **blocked** (an emergency stop, no progress): which way is blocked and how close, from the
-  chassis.
+  chassis;
+- **goal**: where the robot was going, from ``base_link`` (distance and bearing), when it has
+  a goal: a person who cannot see the place needs it to say which way round.
 
 :func:`draw` draws the same view as text for a terminal (the operator console's ``view``).
 """
@@ -75,7 +77,8 @@ class Gap:
     A passage between two obstacles that the chassis fits through.
 
     :param bearing: of its middle from ``base_link`` [deg], left positive.
-    :param width: edge to edge at its narrowest [m].
+    :param width: edge to edge at its narrowest [m]: between the centres of the cells on
+        either side (what the laser saw lies within half a cell's diagonal of each).
     :param distance: from the front bumper to its middle, along the heading [m].
     """
 
@@ -108,6 +111,8 @@ class ViewDescription:
         bumper, to each side from the centre line.
     :param min_gap: the narrowest gap given [m] (the chassis's width and the margins).
     :param blocked: for a stop, which way is blocked; else None.
+    :param goal: ``(distance [m], bearing [deg, left positive])`` of the goal from
+        ``base_link``, or None without one.
     """
 
     obstacles: Tuple[Obstacle, ...]
@@ -115,6 +120,7 @@ class ViewDescription:
     ends: Tuple[float, float, float]
     min_gap: float
     blocked: Optional[Blocked] = None
+    goal: Optional[Tuple[float, float]] = None
 
     def payload(self) -> dict:
         """Return the ``view`` object of a help request (plain values, metres and degrees)."""
@@ -130,6 +136,8 @@ class ViewDescription:
             'min_gap': _cm(self.min_gap),
             'blocked': None if self.blocked is None else
             {'way': self.blocked.way, 'distance': _cm(self.blocked.distance)},
+            'goal': None if self.goal is None else
+            {'distance': _cm(self.goal[0]), 'bearing': round(self.goal[1], 1)},
         }
 
     @property
@@ -141,7 +149,7 @@ class ViewDescription:
         if not self.obstacles:
             sentences.append(f'Nothing in view ahead: clear for {self.ends[0]:.1f} m ahead '
                              f'and {min(self.ends[1:]):.1f} m to each side.')
-            return ' '.join(sentences)
+            return ' '.join(sentences + _goal_words(self.goal))
         things = [_obstacle_words(o) for o in self.obstacles[:_MAX_SAID]]
         things[1:] = [f'something else {t[len("Something "):]}' for t in things[1:]]
         more = len(self.obstacles) - _MAX_SAID
@@ -152,12 +160,12 @@ class ViewDescription:
             sentences.append('; '.join(gaps) + '.')
         elif len(self.obstacles) > 1:
             sentences.append(f'No gap between them is {self.min_gap:.1f} m wide, as I need.')
-        return ' '.join(sentences)
+        return ' '.join(sentences + _goal_words(self.goal))
 
 
 def describe(layer, config: CostmapConfig, blocked: Optional[str] = None,
              half_length: float = husky.HALF_LENGTH, half_width: float = husky.HALF_WIDTH,
-             margin: float = GAP_MARGIN) -> ViewDescription:
+             margin: float = GAP_MARGIN, goal=None) -> ViewDescription:
     """
     Describe the view of an obstacle layer.
 
@@ -170,6 +178,7 @@ def describe(layer, config: CostmapConfig, blocked: Optional[str] = None,
     :param half_length: ``base_link`` to the bumpers [m].
     :param half_width: ``base_link`` to the sides [m].
     :param margin: clearance a gap leaves on each side of the chassis [m].
+    :param goal: ``(x, y)`` [m] of the goal in ``base_link`` (:func:`in_base_link`), or None.
     :raises ValueError: for a layer that is not ``(L, L)`` or an unknown ``blocked``.
     """
     size = config.size_cells
@@ -206,7 +215,21 @@ def describe(layer, config: CostmapConfig, blocked: Optional[str] = None,
     stop = None
     if blocked is not None and len(x):
         stop = _blocking(x, y, res, blocked, half_length, half_width + margin, half_width)
-    return ViewDescription(tuple(obstacles), tuple(gaps), ends, min_gap, stop)
+    where = None
+    if goal is not None and all(math.isfinite(float(v)) for v in goal):
+        where = (math.hypot(goal[0], goal[1]), math.degrees(math.atan2(goal[1], goal[0])))
+    return ViewDescription(tuple(obstacles), tuple(gaps), ends, min_gap, stop, where)
+
+
+def in_base_link(point, pose) -> Tuple[float, float]:
+    """
+    Return ``point`` ``(x, y)`` [m] of the odometry frame in ``base_link``.
+
+    :param pose: ``(x, y, yaw)`` [m, m, rad] of the robot in the same frame as ``point``.
+    """
+    dx, dy = float(point[0]) - float(pose[0]), float(point[1]) - float(pose[1])
+    c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
+    return c * dx + s * dy, -s * dx + c * dy
 
 
 def draw(layer, config: CostmapConfig, view: Optional[ViewDescription] = None,
@@ -300,7 +323,9 @@ def _gaps(members: List[np.ndarray], res: float, min_gap: float,
             d = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
             k = int(np.argmin(d))
             pa, pb = a[k // len(b)], b[k % len(b)]
-            width = float(d.flat[k]) - res
+            # Between the cells' centres: their edges would make every gap a cell narrower
+            # than it is (and up to 0.15 m narrower across a diagonal).
+            width = float(d.flat[k])
             middle = 0.5 * (pa + pb)
             if width < min_gap or middle[0] <= 0.0:
                 continue
@@ -362,6 +387,15 @@ def _gap_words(g: Gap) -> str:
     towards = 'straight ahead' if abs(g.bearing) < 3.0 else \
         f'{abs(g.bearing):.0f} degrees to the {"left" if g.bearing > 0 else "right"}'
     return f'A gap {g.width:.1f} m wide opens {towards}, {g.distance:.1f} m ahead'
+
+
+def _goal_words(goal) -> List[str]:
+    if goal is None:
+        return []
+    distance, bearing = goal
+    towards = 'straight ahead' if abs(bearing) < 3.0 else \
+        f'{abs(bearing):.0f} degrees to the {"left" if bearing > 0 else "right"}'
+    return [f'My goal is {distance:.1f} m away, {towards}.']
 
 
 def _blocked_words(b: Blocked) -> str:

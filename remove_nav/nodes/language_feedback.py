@@ -27,7 +27,6 @@ from remove_nav import conversions
 from remove_nav.core import protocol
 from remove_nav.core.actions import load_action_set
 from remove_nav.core.language import Translator, TranslatorSettings
-from remove_nav.core.language.grounding import View
 from remove_nav.core.language.lexicon import NO_REPLY, RESUME_REPLY, YES_REPLY
 from remove_nav.core.protocol import Topic
 from remove_nav.core.settings import setting, Settings
@@ -145,9 +144,8 @@ class LanguageFeedbackNode(Node):
         age = self.now() - conversions.to_seconds(msg.header.stamp)
         if age > self.config.view_max_age_s:
             return None
-        info = msg.info
         try:
-            return View.from_occupancy(msg.data, info.width, info.height, info.resolution)
+            return conversions.costmap_view(msg)
         except ValueError as exc:
             self.get_logger().warn(f'remove/costmap not used as a view: {exc}')
             return None

@@ -30,7 +30,6 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from remove_nav import conversions, fleet as fleet_model
 from remove_nav.core import protocol, view as robot_view
-from remove_nav.core.language.grounding import View
 from remove_nav.core.protocol import Topic
 from remove_nav.nodes import Readers, Reasons
 from std_msgs.msg import String
@@ -78,11 +77,9 @@ def goal_in_base(goal, pose) -> Optional[tuple]:
     :param pose: ``(x, y, yaw)`` [m, rad] of the robot in ``odom``, or None.
     """
     try:
-        gx, gy = float(goal['x']) - pose[0], float(goal['y']) - pose[1]
-        c, s = math.cos(pose[2]), math.sin(pose[2])
+        x, y = robot_view.in_base_link((goal['x'], goal['y']), pose)
     except (KeyError, TypeError, ValueError, IndexError):
         return None
-    x, y = c * gx + s * gy, -s * gx + c * gy
     return (x, y) if math.isfinite(x) and math.isfinite(y) else None
 
 
@@ -130,9 +127,8 @@ class OperatorConsoleNode(Node):
         if msg is None:
             return [f"(no cost map yet: waiting for {topic}; is the robot's costmap_builder "
                     'running, on this ROS_DOMAIN_ID and namespace?)']
-        info = msg.info
         try:
-            seen = View.from_occupancy(msg.data, info.width, info.height, info.resolution)
+            seen = conversions.costmap_view(msg)
         except ValueError as exc:
             return [f'(cannot draw {topic}: {exc})']
         odom = self._odom.get()
@@ -140,7 +136,7 @@ class OperatorConsoleNode(Node):
         unknown = 'goal direction unknown (' + (
             'no goal on remove/state' if self._goal is None else
             f'no pose on {self.resolve_topic_name(Topic.ODOM)}') + ')'
-        described = robot_view.describe(seen.obstacle, seen.config)
+        described = robot_view.describe(seen.obstacle, seen.config, goal=goal)
         return robot_view.draw(seen.obstacle, seen.config, described, goal=goal,
                                unknown_goal=unknown) + [described.description]
 

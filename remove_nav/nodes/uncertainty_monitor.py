@@ -18,11 +18,10 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from remove_nav import conversions
-from remove_nav.core.language.grounding import View
 from remove_nav.core.monitor import HelpMonitor, MonitorConfig
 from remove_nav.core.protocol import Mode, STATE_SCHEMA, Topic
 from remove_nav.core.settings import setting
-from remove_nav.core.view import describe
+from remove_nav.core.view import describe, in_base_link
 from remove_nav.nodes import Diagnostics, diagnostics_setting, OK, Readers, Reasons, run_node
 from remove_nav.params import declare_settings
 from std_msgs.msg import String
@@ -49,6 +48,7 @@ class UncertaintyMonitorNode(Node):
         self.config = declare_settings(self, MonitorNodeConfig)
         self.monitor = HelpMonitor(self.config)
         self.reasons = Reasons(self.get_logger())
+        self._goal = None              # remove/state's goal (x, y) in odom
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.help_pub = self.create_publisher(String, Topic.HELP_REQUEST, 10)
         self.cp_pub = self.create_publisher(Vector3Stamped, Topic.CHANGEPOINT, 10)
@@ -90,14 +90,17 @@ class UncertaintyMonitorNode(Node):
         msg = self._costmap.get()
         if msg is None:
             return None
-        info = msg.info
         try:
-            view = View.from_occupancy(msg.data, info.width, info.height, info.resolution)
+            view = conversions.costmap_view(msg)
         except ValueError as exc:
             self.reasons.warn('costmap', f'remove/costmap not described: {exc}')
             return None
         self.reasons.clear('costmap')
-        return describe(view.obstacle, view.config)
+        odom = self._odom.get()
+        goal = None
+        if self._goal is not None and odom is not None:
+            goal = in_base_link(self._goal, odom[0])
+        return describe(view.obstacle, view.config, goal=goal)
 
     def _on_state(self, msg):
         try:
@@ -106,6 +109,11 @@ class UncertaintyMonitorNode(Node):
         except ValueError as exc:
             self.reasons.warn('state', f'state ignored: {exc}')
             return
+        goal = state.get('goal')
+        self._goal = None
+        if isinstance(goal, dict) and all(isinstance(goal.get(k), (int, float))
+                                          for k in ('x', 'y')):
+            self._goal = (float(goal['x']), float(goal['y']))
         note = self.monitor.observe_mode(mode)
         if note:
             self.get_logger().info(note)

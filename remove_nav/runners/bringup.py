@@ -30,8 +30,9 @@ def build_nodes(context=None, use_sim: bool = True, scenario: Optional[str] = No
     Create the graph's nodes (the caller adds them to an executor and destroys them).
 
     :param use_sim: also run ``husky_sim``; every other node then uses sim time.
-    :param operator: ``scripted`` (the simulated person, only with the simulator), ``none``
-        (nobody answers; a console or a real person may, on remove/instruction).
+    :param operator: ``scripted`` (the simulated person who sees the world, only with the
+        simulator), ``described`` (the simulated person who knows only what the requests say),
+        ``none`` (nobody answers; a console or a real person may, on remove/instruction).
     :param lockstep: the simulator waits for each control period's cmd_vel.
     :param driven: the simulator has no loop of its own: :class:`Lockstep` drives it.
     :param planner: ``remove`` (cost map, policy, monitor, language) or ``dwa`` (the
@@ -62,8 +63,9 @@ def build_nodes(context=None, use_sim: bool = True, scenario: Optional[str] = No
         if lockstep:
             overrides.append(Parameter('lockstep_hz', value=CONTROL_HZ))
         nodes.append(HuskySimNode(driven=driven, parameter_overrides=overrides, **common))
-        if operator == 'scripted':
+        if operator in ('scripted', 'described'):
             op = [p for p in overrides if p.name in ('scenario', 'seed')]
+            op.append(Parameter('knows', value=operator))
             if driven:        # the lockstep's own graph: no robot to watch for
                 op.append(Parameter('platform_wait_s', value=0.0))
             nodes.append(ScriptedOperatorNode(parameter_overrides=sim_time + op, **common))

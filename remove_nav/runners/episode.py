@@ -36,7 +36,8 @@ from remove_nav.core.safety import velocity_limit
 from remove_nav.core.transport import (obstacle_layer_as_sent, pose_as_sent, scan_as_sent,
                                        time_as_sent)
 from remove_sim.evaluation import nearest_obstacle
-from remove_sim.husky_operator import REPLY_DELAY_S, ReplySchedule, ScriptedOperator
+from remove_sim.husky_operator import REPLY_DELAY_S, ReplySchedule
+from remove_sim.operators import make_operator
 from remove_sim.world import HuskyWorld
 
 
@@ -116,7 +117,7 @@ def run_episode(world: HuskyWorld, policy, monitor: Optional[MonitorConfig] = No
                 translator=None, seed: int = 0, config: Optional[LoopConfig] = None,
                 max_helps: int = 10, give_up_s: float = 0.0,
                 reply_delay_s: float = REPLY_DELAY_S, listen: bool = True,
-                phrasing: str = 'metric') -> EpisodeResult:
+                phrasing: str = 'metric', operator: str = 'scripted') -> EpisodeResult:
     """
     Drive one episode with the RE-MOVE loop, as the graph would (see the module docstring).
 
@@ -133,13 +134,16 @@ def run_episode(world: HuskyWorld, policy, monitor: Optional[MonitorConfig] = No
     :param phrasing: the scripted operator's words at an obstacle: ``metric`` (turns and
         metres) or ``grounded`` ("go around the crate on the left", left to the robot's cost
         map); see :class:`~remove_sim.husky_operator.ScriptedOperator`.
+    :param operator: who answers: ``scripted`` (the person who sees the world) or
+        ``described`` (one who knows only what the request says,
+        :class:`~remove_sim.described_operator.DescribedOperator`).
     """
     config = config or LoopConfig()
     loop = RemoveLoop(HuskyEmbodiment(policy, config), config)
     period = ControlPeriod(loop, HelpMonitor(monitor) if listen else None)
     sensing = _Sensing(world, loop.body.costmap, config.control_hz)
     sc = world.scenario
-    operator = ScriptedOperator(sc.obstacles, world.goal, seed=seed, phrasing=phrasing)
+    operator = make_operator(operator, sc.obstacles, world.goal, seed=seed, phrasing=phrasing)
     schedule = ReplySchedule(reply_delay_s)
     dt = 1.0 / config.control_hz
     helps, poses, modes, epistemic = [], [], [], []
@@ -194,7 +198,7 @@ def _answer(period, operator, translator, sensing, event, pose, t) -> bool:
 
     :return: True when the words were a stop (the policy node stops the base at once).
     """
-    answer = operator.answer(pose)
+    answer = operator.reply(event.request, pose)
     view = None if sensing.layer is None else View(sensing.layer, sensing.config)
     translation = translator.translate(answer.text, view=view)
     if translation.status == 'rejected' and answer.fallback:

@@ -154,7 +154,7 @@ class GridEmbodiment:
         return ''
 
     @staticmethod
-    def describe(grid_map, way=None):
+    def describe(grid_map, way=None, pose=None, goal=None):
         """Describe nothing: a grid world's cells are not a cost map of a view."""
         return None
 
