@@ -102,6 +102,8 @@
   ros__parameters:
     diagnostics_topic: diagnostics  # relative: <namespace>/diagnostics (Clearpath's aggregator)
     base_frame: base_link
+    body_half_length: 0.5        # [m] Husky A200, as the policy's: what requests say it sees
+    body_half_width: 0.34        # [m]
     changepoint:                 # Bayesian online changepoint detection (Adams & MacKay 2007)
       hazard: 0.004              # 1 / expected regime length [samples]
       cap: 300                   # run lengths tracked [samples]: 15 s at 20 Hz

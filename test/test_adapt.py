@@ -100,8 +100,9 @@ def test_the_real_neato_bags_adapt_with_their_mount_and_size(tmp_path):
     blocks = _check_params_file(out / 'remove_nav.yaml')
     assert blocks['costmap_builder']['laser_yaw'] == pytest.approx(math.pi, abs=1e-5)
     assert blocks['costmap_builder']['laser_x'] == pytest.approx(-0.084)
-    assert blocks['policy']['body_half_width'] == pytest.approx(0.165)
-    assert blocks['policy']['body_half_length'] == pytest.approx(0.165)
+    for node in ('policy', 'uncertainty_monitor'):       # the stop, and what requests say
+        assert blocks[node]['body_half_width'] == pytest.approx(0.165)
+        assert blocks[node]['body_half_length'] == pytest.approx(0.165)
     result = json.loads((out / 'adapt.json').read_text())
     driven = result['train_m'] + result['held_out_m']
     assert driven == pytest.approx(1.26 + 1.18 + 6.37, rel=0.1)

@@ -141,3 +141,44 @@ def test_no_requests_while_the_robot_is_not_navigating(graph):
     feed(executor, policy, np.concatenate([free_stream(40), np.full(20, 1.3)]))
     spin_until(executor, lambda: False, timeout_s=0.2)
     assert policy.requests == []
+
+
+def test_the_request_says_what_the_robot_sees_from_its_own_bumper_and_where_its_goal_is():
+    """A crate 2 m ahead of base_link, the goal 5 m to the left, a chassis 0.4 m long."""
+    from nav_msgs.msg import Odometry
+    from nav_msgs.msg import OccupancyGrid
+    from rclpy.parameter import Parameter
+    from remove_nav.core.costmap import CostmapBuilder, CostmapConfig, \
+        costmap_to_occupancy_values, map_origin
+
+    config = CostmapConfig()
+    beams = 720
+    angles = -np.pi + np.arange(beams) * (2 * np.pi / beams)
+    ranges = np.where(np.abs(angles) < 0.15, 1.7 / np.cos(angles), np.inf)    # x = 1.7 m
+    builder = CostmapBuilder(config)
+    grid = builder.update(ranges, -np.pi, 2 * np.pi / beams, 0.1, 30.0, (0.0, 0.0, 0.0),
+                          (0.0, 5.0))
+    costmap = conversions.occupancy_grid_msg(
+        costmap_to_occupancy_values(grid, config), config.size_cells, config.size_cells,
+        config.resolution, map_origin(config), 0.0)
+    with ros_context() as context:
+        monitor = UncertaintyMonitorNode(context=context, parameter_overrides=[
+            Parameter('body_half_length', value=0.2)])
+        policy = Policy(context=context)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        map_pub = policy.create_publisher(OccupancyGrid, 'remove/costmap', latched)
+        odom_pub = policy.create_publisher(Odometry, 'odom', latched)
+        with executor_with(context, monitor, policy) as executor:
+            map_pub.publish(costmap)
+            odom_pub.publish(conversions.odometry_msg(0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+            policy.state_pub.publish(conversions.json_msg({
+                'schema': 'remove/state/v1', 'mode': 'NAVIGATING', 'since': 0.0,
+                'goal': {'x': 0.0, 'y': 5.0}}))
+            spin_until(executor, lambda: monitor.mode == 'NAVIGATING')
+            feed(executor, policy, np.concatenate([free_stream(60), np.full(6, 1.3)]))
+            assert spin_until(executor, lambda: policy.requests, timeout_s=3.0)
+    view = policy.requests[0]['view']
+    assert view['goal'] == {'distance': pytest.approx(5.0), 'bearing': pytest.approx(90.0)}
+    assert view['obstacles'][0]['distance'] == pytest.approx(1.7 - 0.2, abs=0.15)
+    assert 'My goal is 5.0 m away, 90 degrees to the left.' in \
+        policy.requests[0]['description']

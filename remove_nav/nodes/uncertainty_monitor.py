@@ -18,6 +18,7 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from remove_nav import conversions
+from remove_nav.core import husky
 from remove_nav.core.monitor import HelpMonitor, MonitorConfig
 from remove_nav.core.protocol import Mode, STATE_SCHEMA, Topic
 from remove_nav.core.settings import setting
@@ -33,6 +34,13 @@ class MonitorNodeConfig(MonitorConfig):
 
     base_frame: str = setting('base_link', 'Frame of remove/changepoint (REP-105).',
                               read_only=True)
+    body_half_length: float = setting(husky.HALF_LENGTH, 'Chassis front/back from base_link '
+                                      '[m], for what a request says the robot sees: distances '
+                                      'from its bumper (the same as the policy node).',
+                                      low=0.0, high=5.0)
+    body_half_width: float = setting(husky.HALF_WIDTH, 'Chassis side from base_link [m]: the '
+                                     'gaps a request gives are this and 0.1 m each side wide '
+                                     '(the same as the policy node).', low=0.0, high=5.0)
     diagnostics_topic: str = diagnostics_setting()
 
 
@@ -100,7 +108,9 @@ class UncertaintyMonitorNode(Node):
         goal = None
         if self._goal is not None and odom is not None:
             goal = in_base_link(self._goal, odom[0])
-        return describe(view.obstacle, view.config, goal=goal)
+        cfg = self.config
+        return describe(view.obstacle, view.config, half_length=cfg.body_half_length,
+                        half_width=cfg.body_half_width, goal=goal)
 
     def _on_state(self, msg):
         try:

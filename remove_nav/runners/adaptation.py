@@ -293,8 +293,9 @@ def params_file(model_path, changepoint: ChangepointConfig, mount, settings: Ada
 
     policy = block('policy')
     policy['model_path'] = str(pathlib.Path(model_path).resolve())
-    policy['body_half_length'] = float(settings.body_half_length)
-    policy['body_half_width'] = float(settings.body_half_width)
+    for node in (policy, block('uncertainty_monitor')):
+        node['body_half_length'] = float(settings.body_half_length)
+        node['body_half_width'] = float(settings.body_half_width)
     builder = block('costmap_builder')
     for key, value in zip(('laser_x', 'laser_y', 'laser_yaw'), mount):
         builder[key] = float(np.round(value, 6))
