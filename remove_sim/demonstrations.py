@@ -25,17 +25,6 @@ from remove_sim.scenario import Scenario
 from remove_sim.world import HuskyWorld
 
 
-class OnPath:
-    """A :class:`PathFollower` with the goal seeker's ``command(pose, goal)``."""
-
-    def __init__(self, follower: PathFollower):
-        self.follower = follower
-
-    def command(self, pose, goal):
-        """Return ``(v, omega)`` along the path; ``goal`` is its end."""
-        return self.follower.command(pose)
-
-
 def expert_for(scenario: Scenario, seed: int, rng: np.random.Generator):
     """Return the expert of one episode: the goal seeker, along the straight way in a site."""
     seeker = GoalSeeker.varied(rng)
@@ -52,7 +41,7 @@ def expert_for(scenario: Scenario, seed: int, rng: np.random.Generator):
     start, goal = np.asarray(layout.start[:2]), np.asarray(layout.goal)
     steps = max(int(np.ceil(np.hypot(*(goal - start)) / 0.1)), 1)
     way = start + np.linspace(0.0, 1.0, steps + 1)[:, None] * (goal - start)
-    return OnPath(PathFollower(way, seeker, lookahead=0.6))
+    return PathFollower(way, seeker, lookahead=0.6)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -84,8 +84,13 @@ class PathFollower:
         ahead = self.path[self._index:self._index + 40]
         self._index += int(np.argmin(np.hypot(*(ahead - np.asarray(pose[:2])).T)))
 
-    def command(self, pose):
-        """Return ``(v, omega)`` [m/s, rad/s] toward the point ``lookahead`` ahead."""
+    def command(self, pose, goal=None):
+        """
+        Return ``(v, omega)`` [m/s, rad/s] toward the point ``lookahead`` ahead.
+
+        :param goal: not used: the path's end is the goal (so it drives wherever a
+            :class:`GoalSeeker` does, ``command(pose, goal)``).
+        """
         self._advance(pose)
         xy = np.asarray(pose[:2])
         far = np.nonzero(np.hypot(*(self.path[self._index:] - xy).T) >= self.lookahead)[0]
