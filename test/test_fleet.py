@@ -122,3 +122,53 @@ def test_two_robots_asking_at_once_each_answer_moves_only_its_robot():
             assert 'robot2 left the graph' in out.getvalue()
             assert console.say('@robot2 go forward 1 m') is None
             assert "no robot 'robot2'" in out.getvalue()
+
+
+@pytest.mark.ros
+def test_view_draws_the_robot_s_cost_map_in_the_fleet_console_and_sends_nothing():
+    import numpy as np
+    from nav_msgs.msg import OccupancyGrid, Odometry
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from remove_nav import conversions
+    from remove_nav.core.costmap import CostmapBuilder, CostmapConfig, \
+        costmap_to_occupancy_values, map_origin
+
+    config = CostmapConfig()
+    angles = -np.pi + np.arange(720) * (2 * np.pi / 720)
+    ranges = np.where(np.abs(angles) < 0.15, 1.7 / np.cos(angles), np.inf)   # a crate ahead
+    grid = CostmapBuilder(config).update(ranges, -np.pi, 2 * np.pi / 720, 0.1, 30.0,
+                                         (0.0, 0.0, 0.0), (0.0, 5.0))
+    costmap = conversions.occupancy_grid_msg(
+        costmap_to_occupancy_values(grid, config), config.size_cells, config.size_cells,
+        config.resolution, map_origin(config), 0.0)
+    with ros_context() as context:
+        monitor = Monitor('/robot1', context=context)
+        robot = Node('robot', namespace='/robot1', context=context)
+        heard = []
+        robot.create_subscription(String, protocol.Topic.INSTRUCTION, heard.append, 10)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        map_pub = robot.create_publisher(OccupancyGrid, protocol.Topic.COSTMAP, latched)
+        odom_pub = robot.create_publisher(Odometry, protocol.Topic.ODOM, latched)
+        state_pub = robot.create_publisher(String, protocol.Topic.STATE, latched)
+        out = io.StringIO()
+        console = FleetConsoleNode(out=out, discover_s=0.2, context=context)
+        with executor_with(context, monitor, robot, console) as executor:
+            assert spin_until(executor, lambda: set(console.fleet.robots) == {'/robot1'})
+            map_pub.publish(costmap)
+            odom_pub.publish(conversions.odometry_msg(0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+            state_pub.publish(String(data=json.dumps(protocol.state_payload(
+                protocol.Mode.NAVIGATING, 0.0, 'new goal', goal=(0.0, 5.0)))))
+            assert spin_until(executor, lambda: '/robot1' in console._goals and
+                              console._goals['/robot1'] is not None)
+            console.say('view')
+            assert 'no robot to draw' in out.getvalue(), 'none waits, none selected'
+            for _ in range(20):             # DDS delivers the latched map in a moment
+                console.say('@robot1 view')
+                if '^' in out.getvalue():
+                    break
+                spin_until(executor, lambda: False, timeout_s=0.2)
+            spin_until(executor, lambda: False, timeout_s=0.5)
+        drawn = out.getvalue().split('robot1 sees:')[-1]
+        assert 'G goal 5.0 m, 90 deg left' in drawn, drawn
+        assert 'Something 1.2 m ahead' in drawn and 'My goal is 5.0 m away' in drawn, drawn
+        assert heard == [], 'view is not an instruction'

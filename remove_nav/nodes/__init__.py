@@ -96,6 +96,10 @@ class Readers:
                                             _never_called, qos, raw=True)
         return Latest(sub, msg_type, convert, before)
 
+    def drop(self, latest: 'Latest'):
+        """Stop reading one topic (its :class:`Latest` keeps its last value)."""
+        self.node.destroy_subscription(latest.subscription)
+
     def destroy(self):
         self.node.destroy_node()
 
@@ -113,6 +117,11 @@ class Latest:
     def __init__(self, subscription, msg_type, convert, before=None):
         self._sub, self._type, self._convert = subscription, msg_type, convert
         self._value = before
+
+    @property
+    def subscription(self):
+        """Return the hidden node's subscription it takes from."""
+        return self._sub
 
     def get(self):
         """Return the newest message, converted (the same as last time when none came since)."""

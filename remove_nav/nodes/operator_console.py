@@ -14,7 +14,9 @@ publishes ``remove/help_request`` (graph introspection, every second; a robot th
 graph drops out), lists the open requests oldest first with how long each robot has waited,
 shows every robot's mode, e-stop and last feedback, and sends what the person types to the
 robot being answered: the one selected with ``@robot2`` (``@robot2 turn left 30 degrees``
-selects and answers at once), else the one waiting longest. ``list`` shows the view again.
+selects and answers at once), else the one waiting longest. ``list`` shows the view again;
+``view`` (``@robot2 view``) draws that robot's latest cost map, as the one-robot console does,
+and sends nothing.
 """
 
 import math
@@ -83,6 +85,30 @@ def goal_in_base(goal, pose) -> Optional[tuple]:
     return (x, y) if math.isfinite(x) and math.isfinite(y) else None
 
 
+def drawing(costmap: Optional[OccupancyGrid], odom, goal, costmap_topic: str,
+            odom_topic: str) -> List[str]:
+    """
+    Return the drawing of a robot's cost map and what it says in words, or why there is none.
+
+    :param costmap: its latest ``remove/costmap``, or None before the first.
+    :param odom: its latest ``(pose, stamp)`` from odometry, or None.
+    :param goal: ``remove/state``'s ``goal`` (``{'x', 'y'}`` in ``odom``), or None.
+    """
+    if costmap is None:
+        return [f"(no cost map yet: waiting for {costmap_topic}; is the robot's "
+                'costmap_builder running, on this ROS_DOMAIN_ID and namespace?)']
+    try:
+        seen = conversions.costmap_view(costmap)
+    except ValueError as exc:
+        return [f'(cannot draw {costmap_topic}: {exc})']
+    where = goal_in_base(goal, odom[0] if odom is not None else None)
+    unknown = 'goal direction unknown (' + (
+        'no goal on remove/state' if goal is None else f'no pose on {odom_topic}') + ')'
+    described = robot_view.describe(seen.obstacle, seen.config, goal=where)
+    return robot_view.draw(seen.obstacle, seen.config, described, goal=where,
+                           unknown_goal=unknown) + [described.description]
+
+
 class OperatorConsoleNode(Node):
     """Prints what the robot says; publishes what the operator types."""
 
@@ -122,23 +148,8 @@ class OperatorConsoleNode(Node):
 
     def view(self) -> List[str]:
         """Return the drawing of the robot's latest cost map, or why there is none."""
-        topic = self.resolve_topic_name(Topic.COSTMAP)
-        msg = self._costmap.get()
-        if msg is None:
-            return [f"(no cost map yet: waiting for {topic}; is the robot's costmap_builder "
-                    'running, on this ROS_DOMAIN_ID and namespace?)']
-        try:
-            seen = conversions.costmap_view(msg)
-        except ValueError as exc:
-            return [f'(cannot draw {topic}: {exc})']
-        odom = self._odom.get()
-        goal = goal_in_base(self._goal, odom[0] if odom is not None else None)
-        unknown = 'goal direction unknown (' + (
-            'no goal on remove/state' if self._goal is None else
-            f'no pose on {self.resolve_topic_name(Topic.ODOM)}') + ')'
-        described = robot_view.describe(seen.obstacle, seen.config, goal=goal)
-        return robot_view.draw(seen.obstacle, seen.config, described, goal=goal,
-                               unknown_goal=unknown) + [described.description]
+        return drawing(self._costmap.get(), self._odom.get(), self._goal,
+                       self.resolve_topic_name(Topic.COSTMAP), self.resolve_topic_name(Topic.ODOM))
 
     def say(self, text: str, wait_s: float = 3.0):
         """
@@ -175,6 +186,9 @@ class FleetConsoleNode(Node):
         self._handles = {}              # namespace -> (publisher, subscriptions)
         self.reasons = Reasons(self.get_logger())
         self.sent = []                  # (namespace, text): what went where
+        self.readers = Readers(self)
+        self._seen = {}                 # namespace -> (its cost map, its odometry) readers
+        self._goals = {}                # namespace -> remove/state's goal, in odom
         self.create_timer(discover_s, self.discover)
 
     def now(self) -> float:
@@ -196,6 +210,8 @@ class FleetConsoleNode(Node):
             for sub in subscriptions:
                 self.destroy_subscription(sub)
             self.destroy_publisher(publisher)
+            for latest in self._seen.pop(ns, ()):
+                self.readers.drop(latest)
             print(f'(robot {fleet_model.robot_name(ns)} left the graph)', file=self.out,
                   flush=True)
 
@@ -209,8 +225,11 @@ class FleetConsoleNode(Node):
                                         ('state', Topic.STATE, latched),
                                         ('feedback', Topic.FEEDBACK, 10))]
         publisher = self.create_publisher(String, t(ns, Topic.INSTRUCTION), 10)
+        seen = (self.readers.latest(OccupancyGrid, t(ns, Topic.COSTMAP), 1),
+                self.readers.latest(Odometry, t(ns, Topic.ODOM), 10, conversions.stamped_pose))
         with self._lock:
             self._handles[ns] = (publisher, subs)
+            self._seen[ns] = seen
 
     def _on(self, kind, ns, msg):
         payload = protocol.decode_or_none(msg.data)
@@ -228,6 +247,8 @@ class FleetConsoleNode(Node):
                           file=self.out, flush=True)
             elif kind == 'state':
                 self.fleet.on_state(ns, payload)
+                goal = payload.get('goal')
+                self._goals[ns] = goal if isinstance(goal, dict) else None
             else:
                 self.fleet.on_feedback(ns, payload)
                 print(f'{name}: {render("feedback", payload)}', file=self.out, flush=True)
@@ -259,6 +280,9 @@ class FleetConsoleNode(Node):
             if not text:
                 print(f'(answering {fleet_model.robot_name(ns)})', file=self.out, flush=True)
                 return None
+            if text.lower() == 'view':
+                self._draw(ns)
+                return None
             if ns is None:
                 print('(no robot is waiting for help; say @name first to talk to one)',
                       file=self.out, flush=True)
@@ -273,6 +297,24 @@ class FleetConsoleNode(Node):
         self.sent.append((ns, text))
         print(f'(to {fleet_model.robot_name(ns)}: {text})', file=self.out, flush=True)
         return ns
+
+    def _draw(self, ns):
+        """Print the drawing of robot ``ns``'s latest cost map (the lock held); send nothing."""
+        if ns is None or ns not in self._seen:
+            print('(no robot to draw: say "@robot2 view" for one)' if ns is None else
+                  f'({fleet_model.robot_name(ns)} is still joining; say it again)',
+                  file=self.out, flush=True)
+            return
+        costmap, odom = self._seen[ns]
+        t = fleet_model.topic
+        lines = drawing(costmap.get(), odom.get(), self._goals.get(ns),
+                        t(ns, Topic.COSTMAP), t(ns, Topic.ODOM))
+        print(f'{fleet_model.robot_name(ns)} sees:\n' + '\n'.join(lines), file=self.out,
+              flush=True)
+
+    def destroy_node(self):
+        self.readers.destroy()
+        super().destroy_node()
 
 
 def read_lines(node, stream=sys.stdin):
@@ -295,7 +337,7 @@ def main(args=None):
     node = FleetConsoleNode() if fleet else OperatorConsoleNode()
     if fleet:
         print('fleet console: answers go to the robot waiting longest; "@robot2 ..." picks one, '
-              '"list" shows every robot, Ctrl-D quits', flush=True)
+              '"list" shows every robot, "view" draws its cost map, Ctrl-D quits', flush=True)
     else:
         print('operator console: type an instruction and press Enter ("stop" halts the robot, '
               'Ctrl-D quits)', flush=True)
