@@ -5,25 +5,28 @@ The ground-truth operator (:class:`~remove_sim.husky_operator.ScriptedOperator`)
 scenario as a person standing beside the robot would. This one reads a help request as a
 person at a remote terminal does: the ``view`` of ``remove/help_request/v2``, no more than its
 ``description`` says in words (each obstacle group's distance from the front bumper, its left
-and right edges, where it runs out of view; the gaps), at the sentence's precision (0.1 m, at
-most four of each), and its own earlier answers. Never the world, the goal or the pose.
+and right edges, where it runs out of view; the gaps; where the goal is), at the sentence's
+precision (0.1 m, at most four of each), the request's reason, and its own earlier answers.
+Never the world or the pose.
 
-What it makes of that, as a careful person would:
+What it makes of that, as a careful person would, in this order:
 
 - each obstacle is a block from its near side to the end of the view (nobody said how deep it
-  is) between the edges given;
-- it says the smallest turn and shortest drive (0.5 to ``MAX_TOLD`` m) that keep the chassis
-  clear of every block and leave the way on, along the heading the robot had when it asked
-  (the policy was driving toward its goal), clear by ``PASS_CLEARANCE``, with room to spare
-  up to ``ROOMY_CLEARANCE``; with nothing in the way, "go straight ahead";
-- after sending the robot round one side, it keeps to that side while the robot asks about
-  the same thing (it does not send it back and forth);
-- with no such move, through the gap it was told of nearest the heading;
-- when the way is closed across the whole view (something goes on beyond the view on both
-  sides, no gap, no clear move), it sees no way round and takes the wall for what the robot's
-  laser cannot tell from one, a cloth or a curtain on the way it sent the robot: "drive
-  through it slowly". That is its one guess (``case`` ``through``); the robot drives through
-  at its slow speed.
+  is) between the edges given, ``BEYOND`` further where the robot says it goes on;
+- the straight way to the goal clear by ``WAY_ON_ROOM``: face the goal and go on;
+- a gap it was told of within ``GAP_WITHIN_DEG`` of the heading: through it;
+- else the least turn and drive (0.5 to ``MAX_TOLD`` m) that keep the chassis
+  ``DRIVE_CLEARANCE`` from every block and after which the way on, driven as the policy drives
+  (:func:`~remove_sim.husky_operator.goal_seeker`), keeps ``WAY_ON_ROOM``; after sending the
+  robot round one side it keeps to that side while the robot asks about the same thing;
+- the way closed across the whole view (something goes on beyond it on both sides, no gap,
+  no clear move): it sees no way round and takes the wall for what the robot's laser cannot
+  tell from one, a cloth or a curtain on the way it sent the robot: "drive through it", facing
+  the goal, when the monitor stopped the robot at a distance or once it has looked along it;
+  at an emergency stop it first has the robot look along it (90 degrees, 2 m). That is its
+  one guess (``case`` ``through``); the robot drives through at its slow speed;
+- else the move whose way on stays clear longest, then round an end it was told of, then
+  back up.
 
 Its words are turns and metres through the translator, as the ground-truth operator's.
 """
