@@ -13,8 +13,8 @@ from geometry_msgs.msg import PoseStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
 from remove_nav.core import protocol
-from remove_nav.core.language.grounding import View
 from remove_nav.core.transport import quaternion_to_yaw, seconds_to_stamp, yaw_to_quaternion
+from remove_nav.core.view import View
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
@@ -203,7 +203,7 @@ def costmap_view(msg: OccupancyGrid):
     """
     Return the robot's view in a ``remove/costmap`` message: its obstacle layer and layout.
 
-    :return: a :class:`~remove_nav.core.language.grounding.View`.
+    :return: a :class:`~remove_nav.core.view.View`.
     :raises ValueError: for a grid that is not such a cost map (its shape, its values).
     """
     info = msg.info

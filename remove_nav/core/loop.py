@@ -39,7 +39,7 @@ from remove_nav.core.protocol import (EMERGENCY_STOP, Mode, NO_PROGRESS, ORIGIN_
                                       UNCERTAINTY_ROSE)
 from remove_nav.core.safety import obstacle_in_path, ProgressWatch, velocity_limit
 from remove_nav.core.settings import setting, Settings
-from remove_nav.core.view import AHEAD, BEHIND, describe, in_base_link
+from remove_nav.core.view import AHEAD, BEHIND, describe, goal_in_base
 
 
 CONTROL_HZ = 20.0
@@ -245,9 +245,8 @@ class HuskyEmbodiment:
         if obstacles is None:
             return None
         cfg = self.config
-        where = in_base_link(goal, pose) if goal is not None and pose is not None else None
         return describe(obstacles, self.costmap, way, cfg.body_half_length,
-                        cfg.body_half_width, goal=where)
+                        cfg.body_half_width, goal=goal_in_base(goal, pose))
 
     def clamp(self, command):
         return velocity_limit(command[0], command[1], self.config.max_linear_speed,

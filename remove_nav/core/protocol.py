@@ -178,6 +178,14 @@ def state_payload(mode: Mode, since: float, reason: str, goal=None, steps: Seque
     return payload
 
 
+def state_goal(payload: Mapping[str, Any]) -> Optional[Tuple[float, float]]:
+    """Return a ``remove/state`` payload's goal ``(x, y)`` in ``odom``; None without one."""
+    goal = payload.get('goal')
+    if isinstance(goal, Mapping) and _is_number(goal.get('x')) and _is_number(goal.get('y')):
+        return float(goal['x']), float(goal['y'])
+    return None
+
+
 def action_sequence(stamp: float, command: str, steps: Sequence = (), source: str = 'parser',
                     instruction: str = '', in_reply_to: Optional[float] = None,
                     through: Sequence[int] = ()) -> dict:

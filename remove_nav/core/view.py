@@ -24,7 +24,8 @@ count as one when the chassis could not pass between them anyway.
 - **goal**: where the robot was going, from ``base_link`` (distance and bearing), when it has
   a goal: a person who cannot see the place needs it to say which way round.
 
-:func:`draw` draws the same view as text for a terminal (the operator console's ``view``).
+:func:`draw` draws the same view as text for a terminal (the operator console's ``view``);
+:class:`View` is the obstacle layer and its layout, as grounding and the consoles take it.
 """
 
 import dataclasses
@@ -35,7 +36,7 @@ import cv2
 import numpy as np
 from remove_nav.core import husky
 from remove_nav.core.costmap import cell_centres, CostmapConfig, inflation_kernel, \
-    obstacle_groups
+    obstacle_groups, obstacle_layer_from_occupancy
 
 GAP_MARGIN = 0.1
 """Clearance a gap leaves on each side of the chassis to be given [m]."""
@@ -51,6 +52,49 @@ ROBOT, OBSTACLE, NEAR, FREE, GOAL = '^', '#', ':', '.', 'G'
 """What :func:`draw` marks: the robot (heading up), what the laser saw, where the chassis's
 centre cannot go (within the inflation radius), free space, the goal or its direction; the
 gaps are numbered 1, 2, ... nearest first, as the description gives them."""
+
+
+@dataclasses.dataclass(frozen=True)
+class View:
+    """
+    What the robot sees: its obstacle layer, robot-centric, and the layout of the map.
+
+    :param obstacle: ``(L, L)``, non-zero where an (inflated) obstacle cell is; ``[row, col]``
+        = ``[+y, +x]`` as in :mod:`remove_nav.core.costmap`.
+    :param config: the cost map's layout (size, resolution, inflation).
+    """
+
+    obstacle: np.ndarray
+    config: CostmapConfig
+
+    def __post_init__(self):
+        size = self.config.size_cells
+        if np.shape(self.obstacle) != (size, size):
+            raise ValueError(f'a view needs a ({size}, {size}) obstacle layer, got '
+                             f'{np.shape(self.obstacle)}')
+
+    @classmethod
+    def from_occupancy(cls, values, width: int, height: int, resolution: float,
+                       config: Optional[CostmapConfig] = None) -> 'View':
+        """
+        Make the view of a published ``remove/costmap`` (``OccupancyGrid`` data, 0..100).
+
+        :param config: the cost map's weights and inflation; size and resolution come from
+            the message.
+        :raises ValueError: for a map that is not square, odd and complete.
+        """
+        config = config or CostmapConfig()
+        if width != height or width % 2 == 0 or len(values) != width * height:
+            raise ValueError(f'remove/costmap must be square and odd with width * height '
+                             f'values, got {width} x {height} with {len(values)} values')
+        config = dataclasses.replace(config, size_cells=int(width),
+                                     resolution=float(resolution))
+        return cls(obstacle_layer_from_occupancy(values, config), config)
+
+    @property
+    def half_side(self) -> float:
+        """How far the view reaches from the robot, along x or y [m]."""
+        return 0.5 * self.config.size_cells * self.config.resolution
 
 
 @dataclasses.dataclass(frozen=True)
@@ -219,6 +263,19 @@ def describe(layer, config: CostmapConfig, blocked: Optional[str] = None,
     if goal is not None and all(math.isfinite(float(v)) for v in goal):
         where = (math.hypot(goal[0], goal[1]), math.degrees(math.atan2(goal[1], goal[0])))
     return ViewDescription(tuple(obstacles), tuple(gaps), ends, min_gap, stop, where)
+
+
+def goal_in_base(goal, pose) -> Optional[Tuple[float, float]]:
+    """
+    Return the goal ``(x, y)`` [m] in ``base_link``, or None when either is unknown.
+
+    :param goal: ``(x, y)`` in ``odom``, or None.
+    :param pose: ``(x, y, yaw)`` [m, m, rad] of the robot in ``odom``, or None.
+    """
+    if goal is None or pose is None:
+        return None
+    x, y = in_base_link(goal, pose)
+    return (x, y) if math.isfinite(x) and math.isfinite(y) else None
 
 
 def in_base_link(point, pose) -> Tuple[float, float]:

@@ -19,7 +19,6 @@ selects and answers at once), else the one waiting longest. ``list`` shows the v
 and sends nothing.
 """
 
-import math
 import sys
 import threading
 import time
@@ -71,20 +70,6 @@ def description(payload: dict) -> Optional[str]:
     return None
 
 
-def goal_in_base(goal, pose) -> Optional[tuple]:
-    """
-    Return the goal ``(x, y)`` [m] in ``base_link``, or None when either is unknown.
-
-    :param goal: ``{'x', 'y'}`` in ``odom`` (``remove/state``'s ``goal``), or None.
-    :param pose: ``(x, y, yaw)`` [m, rad] of the robot in ``odom``, or None.
-    """
-    try:
-        x, y = robot_view.in_base_link((goal['x'], goal['y']), pose)
-    except (KeyError, TypeError, ValueError, IndexError):
-        return None
-    return (x, y) if math.isfinite(x) and math.isfinite(y) else None
-
-
 def drawing(costmap: Optional[OccupancyGrid], odom, goal, costmap_topic: str,
             odom_topic: str) -> List[str]:
     """
@@ -92,7 +77,8 @@ def drawing(costmap: Optional[OccupancyGrid], odom, goal, costmap_topic: str,
 
     :param costmap: its latest ``remove/costmap``, or None before the first.
     :param odom: its latest ``(pose, stamp)`` from odometry, or None.
-    :param goal: ``remove/state``'s ``goal`` (``{'x', 'y'}`` in ``odom``), or None.
+    :param goal: ``remove/state``'s goal ``(x, y)`` in ``odom`` (``protocol.state_goal``), or
+        None.
     """
     if costmap is None:
         return [f"(no cost map yet: waiting for {costmap_topic}; is the robot's "
@@ -101,7 +87,7 @@ def drawing(costmap: Optional[OccupancyGrid], odom, goal, costmap_topic: str,
         seen = conversions.costmap_view(costmap)
     except ValueError as exc:
         return [f'(cannot draw {costmap_topic}: {exc})']
-    where = goal_in_base(goal, odom[0] if odom is not None else None)
+    where = robot_view.goal_in_base(goal, odom[0] if odom is not None else None)
     unknown = 'goal direction unknown (' + (
         'no goal on remove/state' if goal is None else f'no pose on {odom_topic}') + ')'
     described = robot_view.describe(seen.obstacle, seen.config, goal=where)
@@ -134,7 +120,7 @@ class OperatorConsoleNode(Node):
             self.get_logger().warn(f'unreadable {kind} message: {str(msg.data)[:80]!r}')
             return
         if kind == 'state':
-            self._goal = payload.get('goal') if isinstance(payload.get('goal'), dict) else None
+            self._goal = protocol.state_goal(payload)
         if kind == 'help':
             # The robot repeats a waiting request every few seconds (``republished``): shown
             # once, but shown to a console that started after the robot asked.
@@ -247,8 +233,7 @@ class FleetConsoleNode(Node):
                           file=self.out, flush=True)
             elif kind == 'state':
                 self.fleet.on_state(ns, payload)
-                goal = payload.get('goal')
-                self._goals[ns] = goal if isinstance(goal, dict) else None
+                self._goals[ns] = protocol.state_goal(payload)
             else:
                 self.fleet.on_feedback(ns, payload)
                 print(f'{name}: {render("feedback", payload)}', file=self.out, flush=True)

@@ -20,9 +20,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from remove_nav import conversions
 from remove_nav.core import husky
 from remove_nav.core.monitor import HelpMonitor, MonitorConfig
-from remove_nav.core.protocol import Mode, STATE_SCHEMA, Topic
+from remove_nav.core.protocol import Mode, state_goal, STATE_SCHEMA, Topic
 from remove_nav.core.settings import setting
-from remove_nav.core.view import describe, in_base_link
+from remove_nav.core.view import describe, goal_in_base
 from remove_nav.nodes import Diagnostics, diagnostics_setting, OK, Readers, Reasons, run_node
 from remove_nav.params import declare_settings
 from std_msgs.msg import String
@@ -104,13 +104,10 @@ class UncertaintyMonitorNode(Node):
             self.reasons.warn('costmap', f'remove/costmap not described: {exc}')
             return None
         self.reasons.clear('costmap')
-        odom = self._odom.get()
-        goal = None
-        if self._goal is not None and odom is not None:
-            goal = in_base_link(self._goal, odom[0])
         cfg = self.config
         return describe(view.obstacle, view.config, half_length=cfg.body_half_length,
-                        half_width=cfg.body_half_width, goal=goal)
+                        half_width=cfg.body_half_width,
+                        goal=goal_in_base(self._goal, self._pose()))
 
     def _on_state(self, msg):
         try:
@@ -119,11 +116,7 @@ class UncertaintyMonitorNode(Node):
         except ValueError as exc:
             self.reasons.warn('state', f'state ignored: {exc}')
             return
-        goal = state.get('goal')
-        self._goal = None
-        if isinstance(goal, dict) and all(isinstance(goal.get(k), (int, float))
-                                          for k in ('x', 'y')):
-            self._goal = (float(goal['x']), float(goal['y']))
+        self._goal = state_goal(state)
         note = self.monitor.observe_mode(mode)
         if note:
             self.get_logger().info(note)

@@ -33,57 +33,14 @@ import numpy as np
 
 from remove_nav.core import husky
 from remove_nav.core.actions import ActionSet
-from remove_nav.core.costmap import (cell_centres, CostmapConfig, obstacle_groups,
-                                     obstacle_layer_from_occupancy)
+from remove_nav.core.costmap import cell_centres, obstacle_groups
 from remove_nav.core.language.references import AROUND, BEYOND, Reference, THROUGH, TOWARDS
 from remove_nav.core.language.settings import GroundingSettings
+from remove_nav.core.view import View
 
 
 class GroundingError(ValueError):
     """A reference that cannot be grounded in this view, with what to say instead."""
-
-
-@dataclasses.dataclass(frozen=True)
-class View:
-    """
-    What the robot sees: its obstacle layer, robot-centric, and the layout of the map.
-
-    :param obstacle: ``(L, L)``, non-zero where an (inflated) obstacle cell is; ``[row, col]``
-        = ``[+y, +x]`` as in :mod:`remove_nav.core.costmap`.
-    :param config: the cost map's layout (size, resolution, inflation).
-    """
-
-    obstacle: np.ndarray
-    config: CostmapConfig
-
-    def __post_init__(self):
-        size = self.config.size_cells
-        if np.shape(self.obstacle) != (size, size):
-            raise ValueError(f'a view needs a ({size}, {size}) obstacle layer, got '
-                             f'{np.shape(self.obstacle)}')
-
-    @classmethod
-    def from_occupancy(cls, values, width: int, height: int, resolution: float,
-                       config: Optional[CostmapConfig] = None) -> 'View':
-        """
-        Make the view of a published ``remove/costmap`` (``OccupancyGrid`` data, 0..100).
-
-        :param config: the cost map's weights and inflation; size and resolution come from
-            the message.
-        :raises ValueError: for a map that is not square, odd and complete.
-        """
-        config = config or CostmapConfig()
-        if width != height or width % 2 == 0 or len(values) != width * height:
-            raise ValueError(f'remove/costmap must be square and odd with width * height '
-                             f'values, got {width} x {height} with {len(values)} values')
-        config = dataclasses.replace(config, size_cells=int(width),
-                                     resolution=float(resolution))
-        return cls(obstacle_layer_from_occupancy(values, config), config)
-
-    @property
-    def half_side(self) -> float:
-        """How far the view reaches from the robot, along x or y [m]."""
-        return 0.5 * self.config.size_cells * self.config.resolution
 
 
 @dataclasses.dataclass(frozen=True)
